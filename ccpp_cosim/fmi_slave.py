@@ -1,0 +1,89 @@
+"""The one pythonfmu slave that wraps any :class:`ccpp_cosim.model.Model`.
+
+Each ``fmus/<name>/<unique>_fmu.py`` script subclasses :class:`ModelSlave` and names the model
+class; everything else (variables, units, error handling) is here, once.
+
+Error statuses available from a pythonfmu slave: a ``do_step`` that returns False gives
+fmi2Discard, a Python exception gives fmi2Fatal. Bad input during a step is logged as an error
+naming the variable and the value and the step returns Discard; bad parameters are refused at
+``exitInitializationMode`` with an exception (Fatal) that carries the same message, so a run
+never starts on a model it cannot compute.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+from ccpp_cosim.model import Model, ModelError, Variable
+
+_FMI_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+
+
+def describe(var: Variable) -> str:
+    """The FMI description of a variable: its text with the unit appended."""
+    return f"{var.description} [{var.unit}]" if var.unit != "1" else var.description
+
+
+def _fmi_variable(var: Variable, model: Model) -> Any:
+    causality = getattr(Fmi2Causality, var.causality)
+    kwargs: dict[str, Any] = {"causality": causality, "description": describe(var)}
+    if var.causality == "parameter":
+        kwargs["variability"] = Fmi2Variability.tunable if var.tunable else Fmi2Variability.fixed
+        kwargs["initial"] = Fmi2Initial.exact
+    else:
+        kwargs["variability"] = (Fmi2Variability.continuous if var.type == "Real"
+                                 else Fmi2Variability.discrete)
+        if var.causality == "output":
+            kwargs["initial"] = Fmi2Initial.exact
+    name = var.name
+    return _FMI_CLASSES[var.type](
+        name,
+        start=var.start,
+        getter=lambda: getattr(model, name),
+        setter=lambda value: setattr(model, name, value),
+        **kwargs,
+    )
+
+
+class ModelSlave(Fmi2Slave):
+    """pythonfmu slave around one model instance; subclasses set ``model_class``."""
+
+    model_class: ClassVar[type[Model]]
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        cls = self.model_class
+        self.model = cls()
+        self.description = getattr(type(self), "description", None) or (cls.__doc__ or "").strip().split("\n")[0]
+        self.default_experiment = DefaultExperiment(
+            start_time=0.0, stop_time=cls.default_stop_time, step_size=cls.default_step)
+        self._start_time = 0.0
+        for var in cls.variables:
+            self.register_variable(_fmi_variable(var, self.model))
+
+    def setup_experiment(self, start_time: float, stop_time: float | None,
+                         tolerance: float | None) -> None:
+        self._start_time = start_time
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self.model.initialize(self._start_time)
+        except ModelError as error:
+            self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
+            raise
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if not step_size > 0:
+            self.log(f"{self.instance_name}: communication step {step_size!r} s must be positive",
+                     Fmi2Status.error)
+            return False
+        try:
+            self.model.step(current_time, step_size)
+        except ModelError as error:
+            self.log(f"{self.instance_name} at t = {current_time:.9g} s: {error}", Fmi2Status.error)
+            return False
+        return True

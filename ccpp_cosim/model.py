@@ -1,0 +1,179 @@
+"""Plain-Python model base: every variable declared with causality, unit and start value.
+
+A model is a class with a ``variables`` tuple. Each variable is an attribute of the instance with
+the variable's name. The life of a model instance:
+
+1. construction: every variable takes its start value, keyword arguments override them;
+2. ``initialize(start_time)``: parameters are checked (``ModelError`` on bad values), the initial
+   state is set up and the outputs are made consistent with it;
+3. ``step(t, dt)``: advance from ``t`` to ``t + dt`` with the inputs held constant (zero-order hold),
+   then update the outputs.
+
+The same class runs in process (the master's in-process mode, unit tests) and inside an FMU (the
+thin wrappers in ``fmus/<name>/`` through :mod:`ccpp_cosim.fmi_slave`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal
+
+Causality = Literal["parameter", "input", "output"]
+VarType = Literal["Real", "Integer", "Boolean", "String"]
+
+PYTHON_TYPES: dict[str, type] = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+
+
+class ModelError(ValueError):
+    """A bad parameter or input value; the message names the variable and the value."""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One model variable as the FMI interface shows it.
+
+    ``unit`` is an SI (or explicitly named) unit string in Modelica notation, e.g. ``"rad/s"``,
+    ``"N.m"``, ``"kg.m2"``; ``"1"`` means dimensionless. ``tunable`` parameters may change between
+    communication steps (scenario events); the others are fixed after initialisation.
+    """
+
+    name: str
+    causality: Causality
+    start: float | int | bool | str
+    unit: str = "1"
+    description: str = ""
+    type: VarType = "Real"
+    tunable: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.name.isidentifier():
+            raise ValueError(f"variable name {self.name!r} is not an identifier")
+        if self.causality not in ("parameter", "input", "output"):
+            raise ValueError(f"variable {self.name}: unknown causality {self.causality!r}")
+        expected = PYTHON_TYPES[self.type]
+        if self.type == "Real" and isinstance(self.start, bool):
+            raise ValueError(f"variable {self.name}: Real start value is a bool")
+        if not isinstance(self.start, expected) and not (
+            self.type == "Real" and isinstance(self.start, int)
+        ):
+            raise ValueError(
+                f"variable {self.name}: start {self.start!r} is not of type {self.type}"
+            )
+
+    def coerce(self, value: Any) -> float | int | bool | str:
+        """Convert ``value`` to this variable's Python type, or raise ModelError."""
+        try:
+            if self.type == "Real":
+                if isinstance(value, str):
+                    raise TypeError
+                return float(value)
+            if self.type == "Integer":
+                if isinstance(value, float) and not value.is_integer():
+                    raise TypeError
+                return int(value)
+            if self.type == "Boolean":
+                if isinstance(value, str):
+                    raise TypeError
+                return bool(value)
+            return str(value)
+        except (TypeError, ValueError, OverflowError):
+            raise ModelError(
+                f"{self.name} = {value!r} is not a valid {self.type} value"
+            ) from None
+
+
+def real(name: str, causality: Causality, start: float, unit: str, description: str,
+         tunable: bool = False) -> Variable:
+    """Shorthand for a Real variable."""
+    return Variable(name, causality, float(start), unit, description, "Real", tunable)
+
+
+def integer(name: str, causality: Causality, start: int, description: str,
+            unit: str = "1", tunable: bool = False) -> Variable:
+    """Shorthand for an Integer variable."""
+    return Variable(name, causality, int(start), unit, description, "Integer", tunable)
+
+
+def boolean(name: str, causality: Causality, start: bool, description: str,
+            tunable: bool = False) -> Variable:
+    """Shorthand for a Boolean variable."""
+    return Variable(name, causality, bool(start), "1", description, "Boolean", tunable)
+
+
+def string(name: str, causality: Causality, start: str, description: str,
+           tunable: bool = False) -> Variable:
+    """Shorthand for a String variable."""
+    return Variable(name, causality, str(start), "1", description, "String", tunable)
+
+
+class Model:
+    """Base class of all ccpp-cosim models. Subclasses declare ``variables`` and implement
+    :meth:`initialize` and :meth:`step`."""
+
+    variables: ClassVar[tuple[Variable, ...]] = ()
+    #: Communication step and stop time a demo run of this model uses (s).
+    default_step: ClassVar[float] = 1e-3
+    default_stop_time: ClassVar[float] = 1.0
+
+    def __init__(self, **values: Any) -> None:
+        for var in self.variables:
+            setattr(self, var.name, var.start)
+        self.set_values(values)
+
+    @classmethod
+    def variable(cls, name: str) -> Variable:
+        for var in cls.variables:
+            if var.name == name:
+                return var
+        known = ", ".join(v.name for v in cls.variables)
+        raise ModelError(f"{cls.__name__} has no variable {name!r} (it has: {known})")
+
+    @classmethod
+    def with_causality(cls, causality: Causality) -> tuple[Variable, ...]:
+        return tuple(v for v in cls.variables if v.causality == causality)
+
+    def set_values(self, values: Mapping[str, Any]) -> None:
+        """Set variables by name, with type conversion; unknown names raise ModelError."""
+        for name, value in values.items():
+            setattr(self, name, self.variable(name).coerce(value))
+
+    def get_values(self, names: Iterable[str]) -> list[Any]:
+        return [getattr(self, name) for name in names]
+
+    def initialize(self, start_time: float) -> None:
+        """Check parameters, set the initial state and make the outputs consistent with it."""
+
+    def step(self, t: float, dt: float) -> None:
+        """Advance from ``t`` to ``t + dt`` (s) with the inputs held, then update the outputs."""
+        raise NotImplementedError
+
+    # Checks shared by the models' initialize() and step().
+
+    def require_finite(self, names: Iterable[str]) -> None:
+        for name in names:
+            value = getattr(self, name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ModelError(f"{name} = {value!r} is not finite")
+
+    def require_finite_inputs(self) -> None:
+        self.require_finite(v.name for v in self.variables
+                            if v.causality == "input" and v.type == "Real")
+
+    def require_positive(self, *names: str) -> None:
+        for name in names:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ModelError(f"{name} = {value!r} must be positive and finite")
+
+    def require_non_negative(self, *names: str) -> None:
+        for name in names:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ModelError(f"{name} = {value!r} must be non-negative and finite")
+
+    def require_range(self, name: str, low: float, high: float) -> None:
+        value = getattr(self, name)
+        if not (math.isfinite(value) and low <= value <= high):
+            raise ModelError(f"{name} = {value!r} is outside [{low}, {high}]")
