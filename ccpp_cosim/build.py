@@ -18,7 +18,8 @@ from xml.etree import ElementTree as ET
 
 from pythonfmu.builder import FmuBuilder
 
-from ccpp_cosim.fmi_slave import ModelSlave
+from ccpp_cosim.export import finish_fmu
+from ccpp_cosim.fmi_slave import ModelSlave, is_model_slave
 from ccpp_cosim.model import Model
 from ccpp_cosim.units import base_unit
 
@@ -64,8 +65,7 @@ def load_slave_class(script: Path) -> type[ModelSlave]:
         sys.modules[module_name] = module
         spec.loader.exec_module(module)
     slaves = [obj for obj in vars(module).values()
-              if isinstance(obj, type) and issubclass(obj, ModelSlave) and obj is not ModelSlave
-              and obj.__module__ == module_name]
+              if is_model_slave(obj) and obj.__module__ == module_name]
     if len(slaves) != 1:
         raise BuildError(f"{script}: expected one ModelSlave subclass, found {len(slaves)}")
     return slaves[0]
@@ -164,6 +164,7 @@ def build_fmu(source: FmuSource, out_dir: Path) -> Path:
             raise BuildError(f"{source.script}: pythonfmu build failed: {error}") from error
     fmu = Path(fmu)
     _rewrite_description(fmu, source.model_class)
+    finish_fmu(fmu, source.model_identifier)
     return fmu
 
 

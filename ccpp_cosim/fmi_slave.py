@@ -12,6 +12,7 @@ never starts on a model it cannot compute.
 
 from __future__ import annotations
 
+import sys
 from typing import Any, ClassVar
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -49,10 +50,29 @@ def _fmi_variable(var: Variable, model: Model) -> Any:
     )
 
 
+# pythonfmu 0.7.0's native findClass() re-runs the wrapper script with the module's dict as
+# globals (borrowed from PyModule_GetDict) and then Py_DECREFs that dict: one reference lost per
+# fmi2Instantiate. A wrapper module holds few references to its own dict, so the second instance
+# in a process used to crash on a freed dict. Each wrapper module's dict gets this many extra
+# references, i.e. that many instantiations per process.
+_EXTRA_MODULE_DICT_REFERENCES = 1 << 16
+_module_dict_keepalive: dict[str, list[dict[str, Any]]] = {}
+
+
+def _protect_module_dict(module_name: str) -> None:
+    module = sys.modules.get(module_name)
+    if module is not None and module_name not in _module_dict_keepalive:
+        _module_dict_keepalive[module_name] = [vars(module)] * _EXTRA_MODULE_DICT_REFERENCES
+
+
 class ModelSlave(Fmi2Slave):
     """pythonfmu slave around one model instance; subclasses set ``model_class``."""
 
     model_class: ClassVar[type[Model]]
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        _protect_module_dict(cls.__module__)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -65,9 +85,16 @@ class ModelSlave(Fmi2Slave):
         for var in cls.variables:
             self.register_variable(_fmi_variable(var, self.model))
 
-    def setup_experiment(self, start_time: float, stop_time: float | None,
-                         tolerance: float | None) -> None:
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
         self._start_time = start_time
+
+    def _log_model_warnings(self) -> None:
+        warnings = getattr(self.model, "warnings", None)
+        if warnings:
+            for message in warnings:
+                self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
+            warnings.clear()
 
     def exit_initialization_mode(self) -> None:
         try:
@@ -75,6 +102,7 @@ class ModelSlave(Fmi2Slave):
         except ModelError as error:
             self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
             raise
+        self._log_model_warnings()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if not step_size > 0:
@@ -86,4 +114,15 @@ class ModelSlave(Fmi2Slave):
         except ModelError as error:
             self.log(f"{self.instance_name} at t = {current_time:.9g} s: {error}", Fmi2Status.error)
             return False
+        self._log_model_warnings()
         return True
+
+    def terminate(self) -> None:
+        close = getattr(self.model, "close", None)
+        if callable(close):
+            close()
+
+
+def is_model_slave(cls: object) -> bool:
+    """True for a wrapper's slave class (a concrete subclass of ModelSlave)."""
+    return isinstance(cls, type) and issubclass(cls, ModelSlave) and cls is not ModelSlave

@@ -1,0 +1,319 @@
+"""Components the master steps: an FMU through fmpy, or a model class in process.
+
+Both expose the same interface. Signals live in three typed buses (numpy arrays: float64 for
+Real, int32 for Integer and Boolean); before the run each component is told which bus slots feed
+its inputs and which receive its outputs (:meth:`Component.bind`), so that one step costs one
+batched set per type, one doStep and one batched get per type.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+from abc import ABC, abstractmethod
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ccpp_cosim.master.errors import SimulationError
+from ccpp_cosim.model import Model, ModelError
+
+BUS_TYPES = ("Real", "Integer", "Boolean")
+NUMPY_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+
+
+@dataclass(frozen=True)
+class VarInfo:
+    """A variable as the master sees it (value reference is the index for in-process models)."""
+
+    name: str
+    type: str
+    causality: str
+    unit: str | None
+    value_reference: int
+    variability: str | None = None
+    start: Any = None
+
+
+@dataclass
+class Binding:
+    """Bus slots of a component's inputs and outputs, per type."""
+
+    input_vars: dict[str, list[VarInfo]]
+    input_slots: dict[str, np.ndarray]
+    output_vars: dict[str, list[VarInfo]]
+    output_slots: dict[str, np.ndarray]
+
+
+class Component(ABC):
+    """Interface of everything the master can step."""
+
+    name: str
+    variables: dict[str, VarInfo]
+    kind: str
+
+    def bind(self, binding: Binding) -> None:
+        self.binding = binding
+
+    @abstractmethod
+    def setup(self, start_time: float, stop_time: float) -> None: ...
+
+    @abstractmethod
+    def set_values(self, values: dict[str, Any]) -> None:
+        """Set parameters, start values or event values by name (slow path)."""
+
+    @abstractmethod
+    def enter_initialization(self) -> None: ...
+
+    @abstractmethod
+    def exit_initialization(self, time: float) -> None: ...
+
+    @abstractmethod
+    def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None: ...
+
+    @abstractmethod
+    def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None: ...
+
+    @abstractmethod
+    def do_step(self, time: float, step: float) -> None: ...
+
+    @abstractmethod
+    def close(self) -> None:
+        """Terminate and free everything; safe to call more than once and after a fault."""
+
+    def check_finite(self, buses: dict[str, np.ndarray], time: float) -> None:
+        slots = self.binding.output_slots["Real"]
+        values = buses["Real"][slots]
+        if not np.isfinite(values).all():
+            bad = int(np.flatnonzero(~np.isfinite(values))[0])
+            var = self.binding.output_vars["Real"][bad]
+            raise SimulationError(self.name, time, f"output is {values[bad]!r}", var.name)
+
+
+class ModelComponent(Component):
+    """A :class:`ccpp_cosim.model.Model` stepped directly, without the FMI layer."""
+
+    kind = "in-process"
+
+    def __init__(self, name: str, model_class: type[Model]) -> None:
+        self.name = name
+        self.model_class = model_class
+        self.model = model_class()
+        self.variables = {
+            v.name: VarInfo(v.name, v.type, v.causality, None if v.unit == "1" else v.unit, k,
+                            "tunable" if v.tunable else ("fixed" if v.causality == "parameter"
+                                                         else None), v.start)
+            for k, v in enumerate(model_class.variables)}
+        self._start_time = 0.0
+
+    def _fail(self, time: float, error: Exception, during: str) -> SimulationError:
+        message = f"{during}: {error}" if not isinstance(error, ModelError) else str(error)
+        return SimulationError(self.name, time, message)
+
+    def setup(self, start_time: float, stop_time: float) -> None:
+        self._start_time = start_time
+
+    def set_values(self, values: dict[str, Any]) -> None:
+        try:
+            self.model.set_values(values)
+        except ModelError as error:
+            raise SimulationError(self.name, self._start_time, str(error)) from None
+
+    def enter_initialization(self) -> None:
+        pass
+
+    def exit_initialization(self, time: float) -> None:
+        try:
+            self.model.initialize(time)
+        except Exception as error:
+            raise self._fail(time, error, "initialisation failed") from error
+
+    def bind(self, binding: Binding) -> None:
+        super().bind(binding)
+        cast = {"Real": float, "Integer": int, "Boolean": bool}
+        self._inputs = [(kind, [v.name for v in binding.input_vars[kind]],
+                         binding.input_slots[kind], cast[kind]) for kind in BUS_TYPES
+                        if binding.input_vars[kind]]
+        self._outputs = [(kind, [v.name for v in binding.output_vars[kind]],
+                          binding.output_slots[kind]) for kind in BUS_TYPES
+                         if binding.output_vars[kind]]
+
+    def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None:
+        model = self.model
+        for kind, names, slots, cast in self._inputs:
+            for name, value in zip(names, buses[kind][slots].tolist()):
+                setattr(model, name, cast(value))
+
+    def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
+        model = self.model
+        for kind, names, slots in self._outputs:
+            buses[kind][slots] = [getattr(model, name) for name in names]
+
+    def do_step(self, time: float, step: float) -> None:
+        try:
+            self.model.step(time, step)
+        except Exception as error:
+            raise self._fail(time, error, f"step failed ({type(error).__name__})") from error
+
+    def close(self) -> None:
+        close = getattr(self.model, "close", None)
+        if callable(close):
+            close()
+
+
+_STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+
+class FmuComponent(Component):
+    """An FMI 2.0 co-simulation FMU (Python-made or native) driven through fmpy's raw calls."""
+
+    kind = "fmu"
+
+    def __init__(self, name: str, fmu_path: Path, logging_on: bool = False) -> None:
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.name = name
+        self.path = Path(fmu_path)
+        try:
+            self.description = read_model_description(str(self.path), validate=False)
+        except Exception as error:
+            raise SimulationError(name, 0.0, f"cannot read {self.path}: {error}") from None
+        if self.description.fmiVersion != "2.0" or self.description.coSimulation is None:
+            raise SimulationError(name, 0.0, f"{self.path} is not an FMI 2.0 co-simulation FMU")
+        self.variables = {}
+        for v in self.description.modelVariables:
+            unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+            kind = "Integer" if v.type == "Enumeration" else v.type
+            self.variables[v.name] = VarInfo(v.name, kind, v.causality, unit, v.valueReference,
+                                             v.variability, v.start)
+        self._tmp = Path(tempfile.mkdtemp(prefix=f"ccpp_{name}_"))
+        self.log: deque[str] = deque(maxlen=40)
+        self._logging_on = logging_on
+        unzip = extract(str(self.path), unzipdir=str(self._tmp))
+        self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=unzip,
+                             modelIdentifier=self.description.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self._instantiated = False
+        self._library_loaded = True
+        self._callbacks = self._make_callbacks()
+        try:
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        except Exception as error:
+            self.close()
+            raise SimulationError(name, 0.0, f"instantiation failed: {error}{self._log_tail()}") from None
+        self._instantiated = True
+        self._raw = self.fmu._functions
+        self._component = self.fmu.component
+        self._time = 0.0
+
+    def _make_callbacks(self) -> Any:
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy import calloc, free
+
+        def logger(env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+            text = message.decode("utf-8", "replace") if message else ""
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            self.log.append(f"[{label}] {text}")
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        return callbacks
+
+    def _log_tail(self) -> str:
+        lines = [line for line in self.log if not line.startswith("[OK]")]
+        return (" — FMU log: " + " | ".join(lines[-3:])) if lines else ""
+
+    def _call(self, what: str, time: float, function: Any, *args: Any) -> None:
+        try:
+            status = function(*args)
+        except Exception as error:  # fmpy raises on status > warning
+            raise SimulationError(self.name, time, f"{what} failed: {error}{self._log_tail()}") from None
+        if status is not None and status > 1:
+            raise SimulationError(self.name, time,
+                                  f"{what} returned {_STATUS[status]}{self._log_tail()}")
+
+    def setup(self, start_time: float, stop_time: float) -> None:
+        self._time = start_time
+        self._call("setupExperiment", start_time, self.fmu.setupExperiment, None, start_time, stop_time)
+
+    def set_values(self, values: dict[str, Any]) -> None:
+        for name, value in values.items():
+            var = self.variables.get(name)
+            if var is None:
+                raise SimulationError(self.name, self._time, f"FMU has no variable {name!r}")
+            vr = [var.value_reference]
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+                      "Boolean": self.fmu.setBoolean, "String": self.fmu.setString}[var.type]
+            converted = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[var.type](value)
+            self._call(f"set {name} = {value!r}", self._time, setter, vr, [converted])
+
+    def enter_initialization(self) -> None:
+        self._call("enterInitializationMode", self._time, self.fmu.enterInitializationMode)
+
+    def exit_initialization(self, time: float) -> None:
+        self._call("exitInitializationMode", time, self.fmu.exitInitializationMode)
+
+    def bind(self, binding: Binding) -> None:
+        super().bind(binding)
+        raw = self._raw
+        self._setters, self._getters = [], []
+        for kind in BUS_TYPES:
+            for vars_, slots, target, fname in (
+                    (binding.input_vars[kind], binding.input_slots[kind], self._setters, "Set"),
+                    (binding.output_vars[kind], binding.output_slots[kind], self._getters, "Get")):
+                if not vars_:
+                    continue
+                n = len(vars_)
+                vrs = (ctypes.c_uint * n)(*[v.value_reference for v in vars_])
+                values = np.zeros(n, dtype=np.float64 if kind == "Real" else np.int32)
+                ctype = ctypes.c_double if kind == "Real" else ctypes.c_int
+                pointer = values.ctypes.data_as(ctypes.POINTER(ctype))
+                target.append((kind, raw[f"fmi2{fname}{kind}"], vrs, n, values, pointer, slots))
+
+    def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None:
+        component = self._component
+        for kind, function, vrs, n, values, pointer, slots in self._setters:
+            values[:] = buses[kind][slots]
+            status = function(component, vrs, n, pointer)
+            if status > 1:
+                raise SimulationError(self.name, time, f"fmi2Set{kind} returned "
+                                      f"{_STATUS[status]}{self._log_tail()}")
+
+    def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
+        component = self._component
+        for kind, function, vrs, n, values, pointer, slots in self._getters:
+            status = function(component, vrs, n, pointer)
+            if status > 1:
+                raise SimulationError(self.name, time, f"fmi2Get{kind} returned "
+                                      f"{_STATUS[status]}{self._log_tail()}")
+            buses[kind][slots] = values
+
+    def do_step(self, time: float, step: float) -> None:
+        status = self._raw["fmi2DoStep"](self._component, time, step, 1)
+        if status > 1:
+            raise SimulationError(self.name, time, f"doStep returned {_STATUS[status]}"
+                                  f"{self._log_tail()}")
+
+    def close(self) -> None:
+        if self._instantiated:
+            self._instantiated = False
+            for function in ("fmi2Terminate", "fmi2FreeInstance"):
+                try:
+                    self._raw[function](self._component)
+                except Exception:
+                    pass
+        if self._library_loaded:
+            self._library_loaded = False
+            try:
+                self.fmu.freeLibrary()
+            except Exception:
+                pass
+        shutil.rmtree(self._tmp, ignore_errors=True)
