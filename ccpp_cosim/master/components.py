@@ -173,7 +173,7 @@ class FmuComponent(Component):
 
     kind = "fmu"
 
-    def __init__(self, name: str, fmu_path: Path, logging_on: bool = False) -> None:
+    def __init__(self, name: str, fmu_path: Path, logging_on: bool = True) -> None:
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
@@ -188,6 +188,7 @@ class FmuComponent(Component):
         self.variables = {}
         for v in self.description.modelVariables:
             unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+            unit = None if unit in ("", "1") else unit
             kind = "Integer" if v.type == "Enumeration" else v.type
             self.variables[v.name] = VarInfo(v.name, kind, v.causality, unit, v.valueReference,
                                              v.variability, v.start)
@@ -200,6 +201,7 @@ class FmuComponent(Component):
                              instanceName=name)
         self._instantiated = False
         self._library_loaded = True
+        self._worst_status = 0
         self._callbacks = self._make_callbacks()
         try:
             self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
@@ -225,6 +227,9 @@ class FmuComponent(Component):
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        from fmpy.logging import addLoggerProxy  # formats printf-style messages natively
+
+        addLoggerProxy(ctypes.byref(callbacks))
         return callbacks
 
     def _log_tail(self) -> str:
@@ -235,10 +240,17 @@ class FmuComponent(Component):
         try:
             status = function(*args)
         except Exception as error:  # fmpy raises on status > warning
+            self._record_status(getattr(error, "status", 4))
             raise SimulationError(self.name, time, f"{what} failed: {error}{self._log_tail()}") from None
         if status is not None and status > 1:
-            raise SimulationError(self.name, time,
-                                  f"{what} returned {_STATUS[status]}{self._log_tail()}")
+            raise self._failure(time, what, status)
+
+    def _record_status(self, status: int) -> None:
+        self._worst_status = max(self._worst_status, status)
+
+    def _failure(self, time: float, what: str, status: int) -> SimulationError:
+        self._record_status(status)
+        return SimulationError(self.name, time, f"{what} returned {_STATUS[status]}{self._log_tail()}")
 
     def setup(self, start_time: float, stop_time: float) -> None:
         self._time = start_time
@@ -284,33 +296,34 @@ class FmuComponent(Component):
             values[:] = buses[kind][slots]
             status = function(component, vrs, n, pointer)
             if status > 1:
-                raise SimulationError(self.name, time, f"fmi2Set{kind} returned "
-                                      f"{_STATUS[status]}{self._log_tail()}")
+                raise self._failure(time, f"fmi2Set{kind}", status)
 
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         component = self._component
         for kind, function, vrs, n, values, pointer, slots in self._getters:
             status = function(component, vrs, n, pointer)
             if status > 1:
-                raise SimulationError(self.name, time, f"fmi2Get{kind} returned "
-                                      f"{_STATUS[status]}{self._log_tail()}")
+                raise self._failure(time, f"fmi2Get{kind}", status)
             buses[kind][slots] = values
 
     def do_step(self, time: float, step: float) -> None:
         status = self._raw["fmi2DoStep"](self._component, time, step, 1)
         if status > 1:
-            raise SimulationError(self.name, time, f"doStep returned {_STATUS[status]}"
-                                  f"{self._log_tail()}")
+            raise self._failure(time, "doStep", status)
 
     def close(self) -> None:
+        """Terminate and free as the FMI state machine allows: after Error only free, after
+        Fatal nothing (the instance may not be called again)."""
         if self._instantiated:
             self._instantiated = False
-            for function in ("fmi2Terminate", "fmi2FreeInstance"):
+            calls = {0: ("fmi2Terminate", "fmi2FreeInstance"), 1: ("fmi2Terminate", "fmi2FreeInstance"),
+                     2: ("fmi2Terminate", "fmi2FreeInstance"), 3: ("fmi2FreeInstance",)}
+            for function in calls.get(self._worst_status, ()):
                 try:
                     self._raw[function](self._component)
                 except Exception:
                     pass
-        if self._library_loaded:
+        if self._library_loaded and self._worst_status < 4:  # a Fatal instance stays loaded
             self._library_loaded = False
             try:
                 self.fmu.freeLibrary()

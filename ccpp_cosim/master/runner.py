@@ -117,7 +117,7 @@ class Simulation:
                 if key in sources:
                     self.slot[key] = self.slot[sources[key]]
                 else:
-                    value = spec.start.get(var.name, _start_value(var))
+                    value = {**spec.parameters, **spec.start}.get(var.name, _start_value(var))
                     allocate(key, var, float(value) if var.type == "Real" else int(value))
         self.buses = {kind: np.array(initial[kind], dtype=NUMPY_TYPES[kind])
                       for kind in BUS_TYPES}
@@ -138,25 +138,22 @@ class Simulation:
             if var.causality == "output" and var.type in BUS_TYPES]
         self.recorded = recorded
         self.recorded_units = []
-        real_idx, int_idx, order = [], [], []
+        indices: dict[str, list[int]] = {kind: [] for kind in BUS_TYPES}
+        positions: list[tuple[str, int]] = []
         for signal in recorded:
             component, _, variable = signal.partition(".")
             kind, index = self.slot[(component, variable)]
             self.recorded_units.append(self.components[component].variables[variable].unit)
-            if kind == "Real":
-                order.append(("r", len(real_idx)))
-                real_idx.append(index)
-            else:
-                order.append(("i", len(int_idx)))
-                int_idx.append(index)
-        self._rec_real = np.array(real_idx, dtype=np.intp)
-        self._rec_int = np.array(int_idx, dtype=np.intp)
-        self._rec_perm = np.array([k if tag == "r" else len(real_idx) + k for tag, k in order],
-                                  dtype=np.intp)
+            positions.append((kind, len(indices[kind])))
+            indices[kind].append(index)
+        self._rec_index = {kind: np.array(indices[kind], dtype=np.intp) for kind in BUS_TYPES}
+        offsets = np.cumsum([0] + [len(indices[kind]) for kind in BUS_TYPES])
+        offset = dict(zip(BUS_TYPES, offsets))
+        self._rec_perm = np.array([offset[kind] + k for kind, k in positions], dtype=np.intp)
 
     def _record_values(self) -> list[float]:
-        row = np.concatenate((self.buses["Real"][self._rec_real],
-                              self.buses["Integer"][self._rec_int].astype(np.float64)))
+        row = np.concatenate([self.buses[kind][self._rec_index[kind]].astype(np.float64)
+                              for kind in BUS_TYPES])
         return row[self._rec_perm].tolist()
 
     def _apply_event(self, event: Event, time: float) -> None:

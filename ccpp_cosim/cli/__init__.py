@@ -1,0 +1,67 @@
+"""The ``ccpp-cosim`` command. Each sub-command is a module of this package that defines
+``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``; they are found by name,
+so adding one is adding a file."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+from collections.abc import Sequence
+from types import ModuleType
+
+from ccpp_cosim import __version__
+
+EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
+
+
+def _commands() -> list[ModuleType]:
+    modules = []
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        if all(hasattr(module, attr) for attr in ("NAME", "HELP", "add_arguments", "run")):
+            modules.append(module)
+    return modules
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(
+        prog="ccpp-cosim",
+        description="FMI co-simulation of a cyclic and collective pitch propeller (CCPP): "
+                    "build the FMUs, run systems and scenarios, drive the rig in the loop.")
+    top.add_argument("--version", action="version", version=f"ccpp-cosim {__version__}")
+    sub = top.add_subparsers(dest="command", metavar="COMMAND")
+    for module in _commands():
+        command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP,
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        module.add_arguments(command)
+        command.set_defaults(handler=module.run)
+    return top
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from ccpp_cosim.build import BuildError
+    from ccpp_cosim.master.errors import MasterError, SimulationInterrupted
+
+    args = parser().parse_args(argv)
+    if getattr(args, "handler", None) is None:
+        parser().print_help()
+        return EXIT_ERROR
+    try:
+        return int(args.handler(args) or EXIT_OK)
+    except SimulationInterrupted as error:
+        print(f"ccpp-cosim: {error}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        print("ccpp-cosim: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (MasterError, BuildError) as error:
+        print(f"ccpp-cosim: error: {error}", file=sys.stderr)
+        return EXIT_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

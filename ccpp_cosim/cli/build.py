@@ -1,0 +1,23 @@
+"""``ccpp-cosim build``: build every FMU (or the ones named) into one folder."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "build"
+HELP = "build the FMUs from fmus/<name>/ into one output folder"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("names", nargs="*", metavar="NAME",
+                        help="FMUs to build (folder names under fmus/); all when none")
+    parser.add_argument("--out", type=Path, default=Path("out/fmus"), help="output folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ccpp_cosim.build import build_all
+
+    for fmu in build_all(args.out, args.names or None):
+        print(fmu)
+    return 0

@@ -1,0 +1,80 @@
+"""``ccpp-cosim run``: run a system or scenario, write results and plots."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+NAME = "run"
+HELP = "run a system file or built-in scenario (default: the CCPP default system)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("system", nargs="?", help="system file (.toml/.json) or built-in name")
+    parser.add_argument("--scenario", metavar="NAME", help="built-in scenario to run")
+    parser.add_argument("--list", action="store_true", help="list built-in systems and scenarios")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output folder (default: out/<system name>)")
+    parser.add_argument("--mode", choices=("fmu", "in-process"), default="fmu",
+                        help="run components as FMUs through fmpy, or their models in process")
+    parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=None,
+                        help="override the system's stepping order")
+    parser.add_argument("--stop-time", type=float, default=None, help="override stop time [s]")
+    parser.add_argument("--step", type=float, default=None,
+                        help="override the communication step [s]")
+    parser.add_argument("--fmu-dir", type=Path, default=None,
+                        help="use prebuilt FMUs from this folder (ccpp-cosim build)")
+    parser.add_argument("--plot", metavar="SIGNALS", nargs="?", const="", default=None,
+                        help="also plot these comma-separated signals (component.variable)")
+    parser.add_argument("--no-plots", action="store_true", help="write no plots")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _default_panels(signals: list[str]) -> list[list[str]]:
+    panels: dict[str, list[str]] = {}
+    for signal in signals:
+        panels.setdefault(signal.partition(".")[0], []).append(signal)
+    return [group[i:i + 6] for group in panels.values() for i in range(0, len(group), 6)][:8]
+
+
+def run(args: argparse.Namespace) -> int:
+    from ccpp_cosim import systems
+    from ccpp_cosim.master import Simulation, load_system
+    from ccpp_cosim.master.errors import SystemFileError
+    from ccpp_cosim.master.plot import plot_signals
+
+    if args.list:
+        for name, path in systems.available().items():
+            marker = " (default)" if name == systems.DEFAULT_SYSTEM else ""
+            print(f"{name:24s} {systems.describe(path)}{marker}")
+        return 0
+    if args.system and args.scenario:
+        raise SystemFileError(None, "--scenario", "give a system or a scenario, not both")
+    spec = load_system(systems.resolve(args.scenario or args.system))
+    changes = {}
+    if args.stop_time is not None:
+        if not args.stop_time > spec.start_time:
+            raise SystemFileError(None, "--stop-time", "must be after the start time")
+        changes["stop_time"] = args.stop_time
+    if args.step is not None:
+        if not args.step > 0:
+            raise SystemFileError(None, "--step", "must be positive")
+        changes["step"] = args.step
+    spec = spec.with_changes(**changes) if changes else spec
+    out = args.out or Path("out") / spec.name
+    simulation = Simulation(spec, mode=args.mode, fmu_dir=args.fmu_dir, algorithm=args.algorithm)
+    result = simulation.run(out, progress=not args.no_progress and sys.stderr.isatty())
+    print(f"{spec.name}: {result.steps} steps to t = {result.end_time:g} s in "
+          f"{result.wall_time:.2f} s wall ({result.real_time_factor:.1f}x real time)")
+    print(f"results: {result.csv}")
+    if not args.no_plots:
+        figures = [(plot.title, [list(p) for p in plot.panels]) for plot in spec.plots]
+        if args.plot:
+            figures.append(("selected signals", [args.plot.split(",")]))
+        elif not figures or args.plot == "":
+            figures.append((spec.name, _default_panels(result.signals)))
+        for k, (title, panels) in enumerate(figures, start=1):
+            png = plot_signals(result.csv, panels, out / f"{spec.name}-{k}.png", title)
+            print(f"plot: {png}")
+    return 0
