@@ -56,7 +56,8 @@ class Component(ABC):
     variables: dict[str, VarInfo]
     kind: str
 
-    def bind(self, binding: Binding) -> None:
+    def bind(self, binding: Binding, buses: dict[str, np.ndarray]) -> None:
+        """Fix the bus slots of inputs and outputs; ``buses`` stay the same arrays all run."""
         self.binding = binding
 
     @abstractmethod
@@ -132,8 +133,8 @@ class ModelComponent(Component):
         except Exception as error:
             raise self._fail(time, error, "initialisation failed") from error
 
-    def bind(self, binding: Binding) -> None:
-        super().bind(binding)
+    def bind(self, binding: Binding, buses: dict[str, np.ndarray]) -> None:
+        super().bind(binding, buses)
         cast = {"Real": float, "Integer": int, "Boolean": bool}
         self._inputs = [(kind, [v.name for v in binding.input_vars[kind]],
                          binding.input_slots[kind], cast[kind]) for kind in BUS_TYPES
@@ -273,38 +274,46 @@ class FmuComponent(Component):
     def exit_initialization(self, time: float) -> None:
         self._call("exitInitializationMode", time, self.fmu.exitInitializationMode)
 
-    def bind(self, binding: Binding) -> None:
-        super().bind(binding)
+    def bind(self, binding: Binding, buses: dict[str, np.ndarray]) -> None:
+        """Prepare one raw set and one raw get per type. Outputs of one type sit in consecutive
+        bus slots, so fmi2Get* writes straight into the bus; inputs are gathered with np.take."""
+        super().bind(binding, buses)
         raw = self._raw
         self._setters, self._getters = [], []
         for kind in BUS_TYPES:
-            for vars_, slots, target, fname in (
-                    (binding.input_vars[kind], binding.input_slots[kind], self._setters, "Set"),
-                    (binding.output_vars[kind], binding.output_slots[kind], self._getters, "Get")):
-                if not vars_:
-                    continue
-                n = len(vars_)
-                vrs = (ctypes.c_uint * n)(*[v.value_reference for v in vars_])
-                values = np.zeros(n, dtype=np.float64 if kind == "Real" else np.int32)
-                ctype = ctypes.c_double if kind == "Real" else ctypes.c_int
+            ctype = ctypes.c_double if kind == "Real" else ctypes.c_int
+            if binding.input_vars[kind]:
+                n = len(binding.input_vars[kind])
+                vrs = (ctypes.c_uint * n)(*[v.value_reference for v in binding.input_vars[kind]])
+                values = np.zeros(n, dtype=NUMPY_TYPES[kind])
                 pointer = values.ctypes.data_as(ctypes.POINTER(ctype))
-                target.append((kind, raw[f"fmi2{fname}{kind}"], vrs, n, values, pointer, slots))
+                self._setters.append((kind, raw[f"fmi2Set{kind}"], vrs, n, values, pointer,
+                                      binding.input_slots[kind], buses[kind]))
+            if binding.output_vars[kind]:
+                n = len(binding.output_vars[kind])
+                slots = binding.output_slots[kind]
+                if not np.array_equal(slots, np.arange(slots[0], slots[0] + n)):
+                    raise ValueError(f"{self.name}: {kind} outputs are not in consecutive slots")
+                vrs = (ctypes.c_uint * n)(*[v.value_reference for v in binding.output_vars[kind]])
+                bus = buses[kind]
+                address = bus.ctypes.data + int(slots[0]) * bus.itemsize
+                pointer = ctypes.cast(ctypes.c_void_p(address), ctypes.POINTER(ctype))
+                self._getters.append((kind, raw[f"fmi2Get{kind}"], vrs, n, pointer))
 
     def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         component = self._component
-        for kind, function, vrs, n, values, pointer, slots in self._setters:
-            values[:] = buses[kind][slots]
+        for kind, function, vrs, n, values, pointer, slots, bus in self._setters:
+            np.take(bus, slots, out=values)
             status = function(component, vrs, n, pointer)
             if status > 1:
                 raise self._failure(time, f"fmi2Set{kind}", status)
 
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         component = self._component
-        for kind, function, vrs, n, values, pointer, slots in self._getters:
+        for kind, function, vrs, n, pointer in self._getters:
             status = function(component, vrs, n, pointer)
             if status > 1:
                 raise self._failure(time, f"fmi2Get{kind}", status)
-            buses[kind][slots] = values
 
     def do_step(self, time: float, step: float) -> None:
         status = self._raw["fmi2DoStep"](self._component, time, step, 1)

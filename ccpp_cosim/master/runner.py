@@ -130,7 +130,7 @@ class Simulation:
             slots = lambda groups: {kind: np.array([self.slot[(name, v.name)][1]  # noqa: E731
                                                     for v in groups[kind]], dtype=np.intp)
                                     for kind in BUS_TYPES}
-            component.bind(Binding(inputs, slots(inputs), outputs, slots(outputs)))
+            component.bind(Binding(inputs, slots(inputs), outputs, slots(outputs)), self.buses)
 
         recorded = list(system.outputs) or [
             f"{name}.{var.name}" for name, component in self.components.items()
@@ -150,8 +150,11 @@ class Simulation:
         offsets = np.cumsum([0] + [len(indices[kind]) for kind in BUS_TYPES])
         offset = dict(zip(BUS_TYPES, offsets))
         self._rec_perm = np.array([offset[kind] + k for kind, k in positions], dtype=np.intp)
+        self._record_real_only = all(kind == "Real" for kind, _ in positions)
 
     def _record_values(self) -> list[float]:
+        if self._record_real_only:
+            return self.buses["Real"][self._rec_index["Real"]].tolist()
         row = np.concatenate([self.buses[kind][self._rec_index[kind]].astype(np.float64)
                               for kind in BUS_TYPES])
         return row[self._rec_perm].tolist()
