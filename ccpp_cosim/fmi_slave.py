@@ -12,6 +12,7 @@ never starts on a model it cannot compute.
 
 from __future__ import annotations
 
+import ctypes
 import sys
 from typing import Any, ClassVar
 
@@ -53,16 +54,25 @@ def _fmi_variable(var: Variable, model: Model) -> Any:
 # pythonfmu 0.7.0's native findClass() re-runs the wrapper script with the module's dict as
 # globals (borrowed from PyModule_GetDict) and then Py_DECREFs that dict: one reference lost per
 # fmi2Instantiate. A wrapper module holds few references to its own dict, so the second instance
-# in a process used to crash on a freed dict. Each wrapper module's dict gets this many extra
-# references, i.e. that many instantiations per process.
+# in a process crashed on a freed dict. Each wrapper module's dict is given this many references
+# that are never returned (through the C API's Py_IncRef), i.e. that many instantiations per
+# process; the dict then lives until the process ends, as a module's dict does anyway. (A Python
+# list holding the references would return them at interpreter shutdown and free the dict twice.)
 _EXTRA_MODULE_DICT_REFERENCES = 1 << 16
-_module_dict_keepalive: dict[str, list[dict[str, Any]]] = {}
+_protected_modules: set[str] = set()
 
 
 def _protect_module_dict(module_name: str) -> None:
     module = sys.modules.get(module_name)
-    if module is not None and module_name not in _module_dict_keepalive:
-        _module_dict_keepalive[module_name] = [vars(module)] * _EXTRA_MODULE_DICT_REFERENCES
+    if module is None or module_name in _protected_modules:
+        return
+    _protected_modules.add(module_name)
+    incref = ctypes.pythonapi.Py_IncRef
+    incref.argtypes = [ctypes.py_object]
+    incref.restype = None
+    namespace = ctypes.py_object(vars(module))
+    for _ in range(_EXTRA_MODULE_DICT_REFERENCES):
+        incref(namespace)
 
 
 class ModelSlave(Fmi2Slave):

@@ -68,13 +68,14 @@ UNITS: dict[str, BaseUnit] = {
     "pulse/in": _u(1 / 0.0254, m=-1),
     "V/s": _u(kg=1, m=2, s=-4, A=-1),
     "V/rpm": _u(60 / (2 * math.pi), kg=1, m=2, s=-2, A=-1, rad=-1),
-    "V.s/rpm": _u(60 / (2 * math.pi), kg=1, m=2, s=-2, A=-1, rad=-1),
-    "V.s2/rpm": _u(60 / (2 * math.pi), kg=1, m=2, s=-1, A=-1, rad=-1),
+    "V.s/rpm": _u(60 / (2 * math.pi), kg=1, m=2, s=-1, A=-1, rad=-1),
+    "V.s2/rpm": _u(60 / (2 * math.pi), kg=1, m=2, A=-1, rad=-1),
     "V/(rpm.s)": _u(60 / (2 * math.pi), kg=1, m=2, s=-3, A=-1, rad=-1),
     "V/deg": _u(180 / math.pi, kg=1, m=2, s=-3, A=-1, rad=-1),
     "N/rpm2": _u((60 / (2 * math.pi)) ** 2, kg=1, m=1, rad=-2),
     "N.s2": _u(kg=1, m=1),
     "m/N": _u(kg=-1, s=2),
+    "rpm/s": _u(2 * math.pi / 60, rad=1, s=-2),
 }
 
 

@@ -1,0 +1,142 @@
+"""Section lift and drag: M. Drela's QPROP airfoil model (a numba-compiled kernel).
+
+The model, as ``/work/shared/reference/ccpp-models.md`` §4 transcribes QPROP's Fortran::
+
+    CL = (CL0 + CLa·α) / sqrt(1 − M²)                  (M² capped at 0.9)
+    CL > CLmax:  CL = CLmax · cos(α − CL0/CLa)          (stalled)
+    CL < CLmin:  CL = CLmin · cos(α − CL0/CLa)          (stalled)
+    CD = [CD0 + CD2·(CL − CLCD0)²] · (Re/REref)^REexp,  CD2 = CD2u if CL > CLCD0 else CD2l
+    M > Mcrit:   CD += 10 (M − Mcrit)³
+    stalled:     CD += 2 sin²(α − (CLCD0 − CL0)/CLa)
+
+Two additions, both outside the range QPROP's formulas were written for, both documented here:
+
+* Reversed flow (|α| > 90°, e.g. negative rpm or a parked blade): the section is evaluated at
+  α ∓ 180°, i.e. as the same section met trailing edge first. Both sides of ±90° give CL → 0,
+  CD → CD(0) + 2, so the coefficients stay continuous.
+* The Reynolds factor is evaluated at max(Re, ``REYNOLDS_FLOOR``): at rpm 0 in still water Re → 0
+  and (Re/REref)^−0.5 would be infinite (0 · ∞ force). The power law is a fit near REref; below
+  the floor it is meaningless anyway and the dynamic pressure there is negligible.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ccpp_cosim.model import ModelError
+
+REYNOLDS_FLOOR = 1.0e3
+MACH_SQUARED_CAP = 0.9
+
+# Index of each coefficient in QpropAirfoil.params (the compiled kernels take one array).
+CL0, CLA, CLMIN, CLMAX, CD0, CD2U, CD2L, CLCD0, RE_REF, RE_EXP, MACH_CRIT = range(11)
+
+
+@njit(cache=True)
+def qprop_coefficients(alpha: float, reynolds: float, mach: float,
+                       params: np.ndarray) -> tuple[float, float]:
+    """(CL, CD) [1] at angle of attack ``alpha`` [rad], Reynolds and Mach numbers [1]."""
+    alpha = alpha - math.pi * math.floor(alpha / math.pi + 0.5)
+    mach_sq = min(mach * mach, MACH_SQUARED_CAP)
+    cl = (params[CL0] + params[CLA] * alpha) / math.sqrt(1.0 - mach_sq)
+    stalled = False
+    if cl > params[CLMAX]:
+        cl = params[CLMAX] * math.cos(alpha - params[CL0] / params[CLA])
+        stalled = True
+    elif cl < params[CLMIN]:
+        cl = params[CLMIN] * math.cos(alpha - params[CL0] / params[CLA])
+        stalled = True
+    cd2 = params[CD2U] if cl > params[CLCD0] else params[CD2L]
+    excess = cl - params[CLCD0]
+    cd = ((params[CD0] + cd2 * excess * excess)
+          * (max(reynolds, REYNOLDS_FLOOR) / params[RE_REF]) ** params[RE_EXP])
+    if mach > params[MACH_CRIT]:
+        cd += 10.0 * (mach - params[MACH_CRIT]) ** 3
+    if stalled:
+        stall_sin = math.sin(alpha - (params[CLCD0] - params[CL0]) / params[CLA])
+        cd += 2.0 * stall_sin * stall_sin
+    return cl, cd
+
+
+@njit(cache=True)
+def _coefficients_array(alpha: np.ndarray, reynolds: np.ndarray, mach: np.ndarray,
+                        params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    cl = np.empty(alpha.size)
+    cd = np.empty(alpha.size)
+    for k in range(alpha.size):
+        cl[k], cd[k] = qprop_coefficients(alpha[k], reynolds[k], mach[k], params)
+    return cl, cd
+
+
+@dataclass(frozen=True)
+class QpropAirfoil:
+    """QPROP airfoil coefficients (QPROP's own names, SI: angles in rad).
+
+    ``cl0`` [1] lift at α = 0, ``cla`` [1/rad] lift slope, ``clmin``/``clmax`` [1] stall limits,
+    ``cd0`` [1] minimum drag, ``cd2u``/``cd2l`` [1] drag-polar curvature above/below ``clcd0`` [1],
+    ``re_ref`` [1] reference Reynolds number, ``re_exp`` [1] Reynolds exponent,
+    ``mach_crit`` [1] drag-rise Mach number.
+    """
+
+    name: str
+    cl0: float
+    cla: float
+    clmin: float
+    clmax: float
+    cd0: float
+    cd2u: float
+    cd2l: float
+    clcd0: float
+    re_ref: float
+    re_exp: float
+    mach_crit: float = 0.7
+
+    def __post_init__(self) -> None:
+        for field_name in ("cl0", "cla", "clmin", "clmax", "cd0", "cd2u", "cd2l", "clcd0",
+                           "re_ref", "re_exp", "mach_crit"):
+            value = getattr(self, field_name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ModelError(f"airfoil {self.name}: {field_name} = {value!r} is not finite")
+        if not self.cla > 0:
+            raise ModelError(f"airfoil {self.name}: cla = {self.cla!r} must be positive")
+        if not self.re_ref > 0:
+            raise ModelError(f"airfoil {self.name}: re_ref = {self.re_ref!r} must be positive")
+        if self.clmin > self.clmax:
+            raise ModelError(f"airfoil {self.name}: clmin = {self.clmin!r} exceeds "
+                             f"clmax = {self.clmax!r}")
+        if min(self.cd0, self.cd2u, self.cd2l) < 0:
+            raise ModelError(f"airfoil {self.name}: drag coefficients must be non-negative")
+
+    @property
+    def params(self) -> np.ndarray:
+        """The coefficients as the compiled kernels take them (order: CL0 … MACH_CRIT)."""
+        return np.array([self.cl0, self.cla, self.clmin, self.clmax, self.cd0, self.cd2u,
+                         self.cd2l, self.clcd0, self.re_ref, self.re_exp, self.mach_crit])
+
+    def coefficients(self, alpha: np.ndarray, reynolds: np.ndarray,
+                     mach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lift and drag coefficients [1] at angle of attack ``alpha`` [rad] (any value),
+        Reynolds number ``reynolds`` [1] and Mach number ``mach`` [1]; arrays broadcast."""
+        alpha, reynolds, mach = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                                      for x in (alpha, reynolds, mach)))
+        cl, cd = _coefficients_array(alpha.ravel().copy(), reynolds.ravel().copy(),
+                                     mach.ravel().copy(), self.params)
+        return cl.reshape(alpha.shape), cd.reshape(alpha.shape)
+
+
+def thesis_naca0009() -> QpropAirfoil:
+    """Thesis Table 3.3 exactly (NACA 0009 at Re ≈ 1e5), including its CLmin = 0, which zeroes
+    lift at every negative α (a stall-drag-only section below α = 0)."""
+    return QpropAirfoil("thesis NACA 0009", cl0=0.0, cla=2.87, clmin=0.0, clmax=0.7, cd0=0.01,
+                        cd2u=0.0408, cd2l=0.0408, clcd0=0.0, re_ref=1.0e5, re_exp=-0.5)
+
+
+def symmetric_naca0009() -> QpropAirfoil:
+    """Thesis Table 3.3 with CLmin = −CLmax: the symmetric section a cyclic propeller needs
+    (it runs at negative α on part of each revolution and in reverse thrust)."""
+    return QpropAirfoil("symmetric NACA 0009", cl0=0.0, cla=2.87, clmin=-0.7, clmax=0.7, cd0=0.01,
+                        cd2u=0.0408, cd2l=0.0408, clcd0=0.0, re_ref=1.0e5, re_exp=-0.5)

@@ -1,0 +1,218 @@
+"""Axisymmetric inflow: per-annulus momentum balance with Prandtl's tip loss, solved in φ.
+
+For each radial station the unknown is the inflow angle φ' ∈ (−π/2, π/2) between the plane of
+rotation and the section's relative flow, with tan φ' = U/|Ωr| and U = V + v the axial flow
+through the disc (V the advance speed [m/s], v the induced velocity [m/s], both positive in the
+direction the flow crosses a forward-thrusting disc, from front to back). The residual is
+
+    f(φ') = 4πρ r F |U| (U − V) − N_b f_x(φ')              [N/m]
+
+momentum thrust per unit radius minus blade-element thrust per unit radius, with Prandtl's
+F = (2/π) acos(exp(−N_b (R − r) / (2 r |sin φ'|))). In hover it reduces to
+4F sin²φ − σ′ c_n(θ − φ) = 0. |U|·(U − V) instead of U·(U − V) keeps the balance continuous
+when the flow through the disc reverses (vortex-ring and windmill-brake states), where momentum
+theory is known to be only a rough model; tangential induction (swirl) is neglected, as in the
+thesis' eqs. 2.15–2.16.
+
+Bracket (the CCBlade idea, Ning 2014, reworked for this residual): at φ0 = atan(V/|Ωr|) the
+induced velocity is zero, so f(φ0) = −N_b f_x(φ0). If the blade pushes forward there, the root
+lies in [φ0, π/2) where f(π/2⁻) > 0; otherwise in (−π/2, φ0] where f(−π/2⁺) < 0. A sign change
+is therefore guaranteed, and Brent's method (compiled, station by station) converges at every
+operating point: hover, climb, windmilling, negative pitch, reverse thrust. Where QPROP's stall
+drag jumps (CD gains 2 sin²α at stall onset) the residual is discontinuous and may have no root;
+the bracket then closes on the jump. A previous solution, when given, is tried first in a narrow
+bracket round it (the co-simulation case: the speed changes a little every step).
+
+Negative shaft speed is mapped onto positive speed by the reflection t → −t of the section
+frame: a section at pitch θ turning backwards is the same section, met trailing edge first, at
+pitch −θ (the airfoil model treats reversed flow that way).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ccpp_cosim.propeller.geometry import Rotor
+from ccpp_cosim.propeller.sections import section_forces
+
+PHI_EDGE = 1e-6          # distance of the bracket's outer end from ±π/2 [rad]
+PHI_TOLERANCE = 1e-12    # bracket width at convergence [rad]
+MAX_ITERATIONS = 100
+WARM_BRACKET = 2e-4      # half-width of the bracket tried round a previous solution [rad]
+STILL_SECTION_SPEED = 1e-9   # |Ωr| below this [m/s]: no rotation, no induction
+
+
+@dataclass(frozen=True)
+class InflowState:
+    """Induced velocity over the disc [m/s]:
+
+        v(r, ψ) = axisymmetric(r) + (r/R)·(v_cos·cos ψ + v_sin·sin ψ)
+
+    ``axisymmetric`` one value per rotor station [m/s]; ``v_cos``, ``v_sin`` first-harmonic
+    amplitudes at the tip [m/s] (Pitt–Peters' λc, λs times ΩR).
+    """
+
+    axisymmetric: np.ndarray
+    v_cos: float = 0.0
+    v_sin: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "axisymmetric",
+                           np.ascontiguousarray(self.axisymmetric, dtype=float))
+
+    def mean(self, rotor: Rotor) -> float:
+        """Area-weighted mean induced velocity over the swept annulus [m/s]."""
+        return area_mean(rotor, self.axisymmetric)
+
+
+def area_mean(rotor: Rotor, values: np.ndarray) -> float:
+    """Area-weighted mean of a per-station quantity over the swept annulus."""
+    return float(np.dot(values, rotor.r) * 2.0 * math.pi * rotor.dr / rotor.annulus_area)
+
+
+@njit(cache=True)
+def prandtl_tip_factor(n_blades: int, radius: float, r: float, sin_phi: float) -> float:
+    """Prandtl's tip-loss factor F [1] at radius ``r`` [m] for inflow angle with ``sin_phi``."""
+    if sin_phi == 0.0:
+        return 1.0
+    return (2.0 / math.pi) * math.acos(math.exp(-n_blades * (radius - r)
+                                                / (2.0 * r * abs(sin_phi))))
+
+
+@njit(cache=True)
+def _residual(phi: float, omega: float, v_axial: float, r: float, chord: float, pitch: float,
+              n_blades: int, radius: float, tip_loss: bool, density: float, viscosity: float,
+              speed_of_sound: float, airfoil: np.ndarray) -> float:
+    """Momentum minus blade-element thrust per unit radius [N/m] at inflow angle ``phi``."""
+    through = abs(omega) * r * math.tan(phi)
+    tip = prandtl_tip_factor(n_blades, radius, r, math.sin(phi)) if tip_loss else 1.0
+    momentum = 4.0 * math.pi * density * r * tip * abs(through) * (through - v_axial)
+    f_x, _ = section_forces(omega, r, chord, through, pitch, density, viscosity,
+                            speed_of_sound, airfoil)
+    return momentum - n_blades * f_x
+
+
+@njit(cache=True)
+def _solve_stations(omega: float, v_axial: float, r: np.ndarray, chord: np.ndarray,
+                    pitch: np.ndarray, n_blades: int, radius: float, tip_loss: bool,
+                    density: float, viscosity: float, speed_of_sound: float,
+                    airfoil: np.ndarray, phi_guess: np.ndarray) -> np.ndarray:
+    phi_out = np.empty(r.size)
+    for k in range(r.size):
+        speed_t = abs(omega) * r[k]
+        phi0 = math.atan2(v_axial, speed_t)
+        phi_out[k] = phi0
+        if speed_t < STILL_SECTION_SPEED:
+            continue
+        thrust0, _ = section_forces(omega, r[k], chord[k], v_axial, pitch[k], density,
+                                    viscosity, speed_of_sound, airfoil)
+        if thrust0 == 0.0:
+            continue
+        args = (omega, v_axial, r[k], chord[k], pitch[k], n_blades, radius, tip_loss, density,
+                viscosity, speed_of_sound, airfoil)
+        if thrust0 > 0.0:
+            a, b = phi0, 0.5 * math.pi - PHI_EDGE
+        else:
+            a, b = -0.5 * math.pi + PHI_EDGE, phi0
+        guess = phi_guess[k]
+        if a + WARM_BRACKET < guess < b - WARM_BRACKET:
+            # A previous solution nearby: try a narrow bracket round it first.
+            lo, hi = guess - WARM_BRACKET, guess + WARM_BRACKET
+            f_lo = _residual(lo, *args)
+            f_hi = _residual(hi, *args)
+            if f_lo * f_hi <= 0.0:
+                phi_out[k] = _brent(lo, hi, f_lo, f_hi, args)
+                continue
+        # f(φ0) = −N_b·f_x(φ0): the momentum term vanishes with the induced velocity.
+        f_zero = -n_blades * thrust0
+        if thrust0 > 0.0:
+            fa, fb = f_zero, _residual(b, *args)
+        else:
+            fa, fb = _residual(a, *args), f_zero
+        if fa * fb > 0.0:
+            continue
+        phi_out[k] = _brent(a, b, fa, fb, args)
+    return phi_out
+
+
+@njit(cache=True)
+def _brent(a: float, b: float, fa: float, fb: float, args: tuple) -> float:
+    """Brent's method on [a, b] with f(a)·f(b) ≤ 0 (inverse quadratic interpolation, secant
+    and bisection; the bracket is kept at every step)."""
+    if fa == 0.0:
+        return a
+    if fb == 0.0:
+        return b
+    c, fc = a, fa
+    d = e = b - a
+    for _ in range(MAX_ITERATIONS):
+        if fb * fc > 0.0:
+            c, fc = a, fa
+            d = e = b - a
+        if abs(fc) < abs(fb):
+            a, b, c = b, c, b
+            fa, fb, fc = fb, fc, fb
+        tol = 2.0e-16 * abs(b) + 0.5 * PHI_TOLERANCE
+        m = 0.5 * (c - b)
+        if abs(m) <= tol or fb == 0.0:
+            return b
+        if abs(e) >= tol and abs(fa) > abs(fb):
+            s = fb / fa
+            if a == c:
+                p = 2.0 * m * s
+                q = 1.0 - s
+            else:
+                q = fa / fc
+                rr = fb / fc
+                p = s * (2.0 * m * q * (q - rr) - (b - a) * (rr - 1.0))
+                q = (q - 1.0) * (rr - 1.0) * (s - 1.0)
+            if p > 0.0:
+                q = -q
+            else:
+                p = -p
+            if 2.0 * p < min(3.0 * m * q - abs(tol * q), abs(e * q)):
+                e, d = d, p / q
+            else:
+                d = e = m
+        else:
+            d = e = m
+        a, fa = b, fb
+        b += d if abs(d) > tol else (tol if m > 0.0 else -tol)
+        fb = _residual(b, *args)
+    return b
+
+
+def solve_phi(rotor: Rotor, omega: float, v_axial: float, pitch: np.ndarray,
+              phi_guess: np.ndarray | None = None) -> np.ndarray:
+    """Inflow angle φ' [rad] at each station that balances momentum and blade-element thrust.
+
+    ``omega`` shaft speed [rad/s] (any sign), ``v_axial`` advance speed [m/s], ``pitch`` local
+    blade pitch at each station [rad] (the same on every blade: the azimuth-mean pitch);
+    ``phi_guess`` a previous solution [rad], tried first in a narrow bracket.
+    """
+    medium = rotor.medium
+    if phi_guess is None:
+        phi_guess = np.full(rotor.n_stations, np.nan)
+    return _solve_stations(float(omega), float(v_axial), rotor.r, rotor.chord_at,
+                           np.ascontiguousarray(pitch, dtype=float), rotor.n_blades,
+                           rotor.radius, rotor.tip_loss, medium.density, medium.viscosity,
+                           medium.speed_of_sound, rotor.airfoil_params,
+                           np.ascontiguousarray(phi_guess, dtype=float))
+
+
+def induced_from_phi(rotor: Rotor, omega: float, v_axial: float, phi: np.ndarray) -> np.ndarray:
+    """Induced velocity v = |Ωr| tan φ' − V [m/s] at each station; zero where the section
+    does not turn (rpm 0)."""
+    speed_t = abs(omega) * rotor.r
+    return np.where(speed_t < STILL_SECTION_SPEED, 0.0, speed_t * np.tan(phi) - v_axial)
+
+
+def axisymmetric_inflow(rotor: Rotor, omega: float, v_axial: float,
+                        pitch: np.ndarray) -> np.ndarray:
+    """Induced velocity v [m/s] at each station from the momentum/tip-loss balance (see
+    :func:`solve_phi`)."""
+    return induced_from_phi(rotor, omega, v_axial, solve_phi(rotor, omega, v_axial, pitch))

@@ -1,0 +1,136 @@
+"""Propeller loads: at one shaft angle (instantaneous) and averaged over a revolution.
+
+Blade pitch follows the paper's eq. (1), blade i at azimuth ψ_i = shaft_angle + (i − 1)·2π/N_b:
+
+    θ(ψ) = θColl + θCyc1 · sin(ψ + 90°) + θCyc2 · sin(ψ)
+
+so θCyc1 is the pitch excess of a blade pointing along +y and θCyc2 along +z (axes in
+:mod:`ccpp_cosim.propeller.geometry`). The revolution average puts ``rotor.n_azimuth`` equally
+spaced blade positions round the disc (exact for loads with harmonics below that order).
+Steady inflow: blade-element–momentum with tip loss for the mean, steady Pitt–Peters harmonics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ccpp_cosim.model import ModelError
+from ccpp_cosim.propeller import pitt_peters
+from ccpp_cosim.propeller.elements import Loads, revolution_loads, summed_loads
+from ccpp_cosim.propeller.geometry import Rotor
+from ccpp_cosim.propeller.inflow import InflowState
+
+__all__ = ["Loads", "InflowState", "blade_azimuths", "blade_pitch_from_settings",
+           "settings_from_blade_pitch", "steady_solution", "steady_inflow", "instantaneous",
+           "revolution_averaged", "revolution_averaged_rad", "averaged_with_inflow"]
+
+
+def _require_finite(**values: float) -> None:
+    for name, value in values.items():
+        if not math.isfinite(value):
+            raise ModelError(f"{name} = {value!r} is not finite")
+
+
+def blade_azimuths(n_blades: int, shaft_angle: float) -> np.ndarray:
+    """ψ_i [rad] of blades 1..N_b at ``shaft_angle`` [rad]."""
+    return shaft_angle + (2.0 * math.pi / n_blades) * np.arange(n_blades)
+
+
+def blade_pitch_from_settings(azimuth: np.ndarray, collective: float, cyclic1: float,
+                              cyclic2: float) -> np.ndarray:
+    """Eq. (1): pitch [rad] of blades at ``azimuth`` [rad] for settings in rad."""
+    return collective + cyclic1 * np.cos(azimuth) + cyclic2 * np.sin(azimuth)
+
+
+def settings_from_blade_pitch(azimuth: np.ndarray,
+                              blade_pitch: np.ndarray) -> tuple[float, float, float]:
+    """(collective, cyclic1, cyclic2) [rad] that eq. (1) maps to ``blade_pitch`` [rad] at
+    ``azimuth`` [rad]: the discrete Fourier coefficients, exact for N_b ≥ 3 equally spaced
+    blades. Two blades determine only the cyclic component along the blade axis: the
+    minimum-norm choice is returned. One blade: collective only."""
+    n = len(blade_pitch)
+    collective = float(np.mean(blade_pitch))
+    if n == 1:
+        return collective, 0.0, 0.0
+    if n == 2:
+        half_difference = 0.5 * float(blade_pitch[0] - blade_pitch[1])
+        return (collective, half_difference * math.cos(azimuth[0]),
+                half_difference * math.sin(azimuth[0]))
+    return (collective, 2.0 / n * float(blade_pitch @ np.cos(azimuth)),
+            2.0 / n * float(blade_pitch @ np.sin(azimuth)))
+
+
+def averaged_with_inflow(rotor: Rotor, omega: float, v_axial: float, collective: float,
+                         cyclic1: float, cyclic2: float, inflow: InflowState) -> Loads:
+    """Revolution-averaged loads for settings in rad and a given inflow field."""
+    return revolution_loads(rotor, omega, v_axial, collective, cyclic1, cyclic2, inflow)
+
+
+def steady_solution(rotor: Rotor, omega: float, v_axial: float, collective: float,
+                   cyclic1: float, cyclic2: float,
+                   previous: pitt_peters.HarmonicSolution | None = None,
+                   previous_equilibrium: pitt_peters.Equilibrium | None = None
+                   ) -> tuple[InflowState, Loads, pitt_peters.Equilibrium,
+                              pitt_peters.HarmonicSolution | None]:
+    """Steady inflow and the revolution-averaged loads in it, for settings in rad: the
+    axisymmetric momentum solution at the collective plus the steady Pitt–Peters first
+    harmonics that the cyclic's hub moments sustain. ``previous`` (an earlier harmonic
+    solution) and ``previous_equilibrium`` warm-start the solves; the new harmonic solution is
+    returned (None without cyclic)."""
+    _require_finite(omega=omega, v_axial=v_axial, collective=collective, cyclic1=cyclic1,
+                    cyclic2=cyclic2)
+    eq = pitt_peters.equilibrium(rotor, omega, v_axial, collective, previous_equilibrium)
+    if cyclic1 == 0.0 and cyclic2 == 0.0:
+        inflow = InflowState(eq.v_b)
+        return (inflow, averaged_with_inflow(rotor, omega, v_axial, collective, 0.0, 0.0, inflow),
+                eq, None)
+
+    def averaged(x: tuple[float, float]) -> Loads:
+        return revolution_loads(rotor, omega, v_axial, collective, cyclic1, cyclic2,
+                                InflowState(eq.v_b, x[0], x[1]))
+
+    solution = pitt_peters.steady_harmonics(
+        rotor, v_axial, eq, averaged, None if previous is None else previous.x,
+        None if previous is None else previous.jacobian)
+    inflow = InflowState(eq.v_b, solution.x[0], solution.x[1])
+    return inflow, solution.loads, eq, solution
+
+
+def steady_inflow(rotor: Rotor, omega: float, v_axial: float, collective: float,
+                  cyclic1: float, cyclic2: float) -> InflowState:
+    """The steady inflow field for settings in rad (see :func:`steady_solution`)."""
+    return steady_solution(rotor, omega, v_axial, collective, cyclic1, cyclic2)[0]
+
+
+def revolution_averaged_rad(rotor: Rotor, omega: float, v_axial: float, collective: float,
+                            cyclic1: float, cyclic2: float) -> Loads:
+    """:func:`revolution_averaged` with the settings in rad."""
+    return steady_solution(rotor, omega, v_axial, collective, cyclic1, cyclic2)[1]
+
+
+def revolution_averaged(rotor: Rotor, omega: float, v_axial: float, collective_deg: float,
+                        cyclic1_deg: float, cyclic2_deg: float) -> Loads:
+    """Loads averaged over a revolution with steady inflow.
+
+    ``omega`` shaft speed [rad/s], ``v_axial`` advance speed [m/s], settings of eq. (1) [deg].
+    """
+    return revolution_averaged_rad(rotor, omega, v_axial, math.radians(collective_deg),
+                                   math.radians(cyclic1_deg), math.radians(cyclic2_deg))
+
+
+def instantaneous(rotor: Rotor, omega: float, v_axial: float, shaft_angle_rad: float,
+                  blade_pitch_rad: np.ndarray, inflow_state: InflowState) -> Loads:
+    """Loads of the N_b blades at ``shaft_angle_rad`` [rad] with their pitches
+    ``blade_pitch_rad`` [rad] (array of N_b, reference station) in the inflow field
+    ``inflow_state`` (e.g. from :func:`steady_inflow`). ``omega`` [rad/s], ``v_axial`` [m/s]."""
+    _require_finite(omega=omega, v_axial=v_axial, shaft_angle=shaft_angle_rad)
+    blade_pitch = np.asarray(blade_pitch_rad, dtype=float)
+    if blade_pitch.shape != (rotor.n_blades,):
+        raise ModelError(f"blade_pitch has shape {blade_pitch.shape}; the rotor has "
+                         f"{rotor.n_blades} blades")
+    if not np.all(np.isfinite(blade_pitch)):
+        raise ModelError(f"blade_pitch = {blade_pitch.tolist()!r} is not finite")
+    return summed_loads(rotor, omega, v_axial, blade_azimuths(rotor.n_blades, shaft_angle_rad),
+                        blade_pitch, inflow_state, 1.0)

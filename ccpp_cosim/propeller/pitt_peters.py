@@ -1,0 +1,208 @@
+"""Pitt–Peters 3-state dynamic inflow in axial flow, about the blade-element–momentum state.
+
+States (dimensional, so that rpm 0 and reversed rotation need no special case), all [m/s]:
+v0 the mean induced velocity, v_cos and v_sin its first harmonics at the tip,
+v(r, ψ) = v_b(r) + (v0 − v̄_b) + (r/R)(v_cos cos ψ + v_sin sin ψ).
+
+Pitt & Peters (1981) in axial flow (wake skew χ = 0), with M = diag(8/(3π), 16/(45π), 16/(45π))
+and L = diag(1/(2V_T), 2/V_m, 2/V_m), written in time rather than in rotor revolutions:
+
+    M11 R dv0/dt = T/(ρ A) − 2 V_T v0
+    M22 R dv_cos/dt = M_c/(ρ π R³) − K_h v_cos,     M_c = Σ r f_x cos ψ dr  (= −moment_z)
+    M33 R dv_sin/dt = M_s/(ρ π R³) − K_h v_sin,     M_s = Σ r f_x sin ψ dr  (=  moment_y)
+
+A is the swept annulus, V_T = |V + v0| the through-flow, V_m = |V + v0| + |v0| the mass-flow
+parameter (V + 2v0 in hover and climb) and
+
+    K_h = (V_m/2)(1 − (R_h/R)⁴) + 16/(15π) (1 − (R_h/R)⁵) √(v_cos² + v_sin²)
+
+The first term is Pitt–Peters' 2/V gain for a full disc, reduced to the swept annulus by local
+momentum theory (which gives the same gain). It vanishes at zero mean thrust, where the linear
+model would let a cyclic moment drive an unbounded harmonic inflow; the second term is the gain
+local momentum theory gives a purely first-harmonic inflow (dT ∝ |v| v) and keeps it finite
+there. Their sum is a blend of the two limits, not a derived law.
+
+The mean row is linearised about the blade-element–momentum solution v_b(r) of :mod:`inflow`
+(mean v̄_b, where momentum and blade thrust balance annulus by annulus, tip loss included), with
+the blade-element thrust slope of linear theory, −∂T/∂v0 ≈ ½ρ N_b a Σ c |Ωr| dr = ρ A k_T:
+
+    M11 R dv0/dt = −(2 V_T + k_T)(v0 − v̄_b)
+
+so the mean inflow lags the momentum solution with time constant τ0 = M11 R/(2V_T + k_T)
+(integrated exactly) and settles on it: the dynamic model's equilibrium is the steady model's.
+The harmonic rows keep the actual (nonlinear) hub-moment forcing; their equilibrium is the steady
+harmonic solution of :func:`steady_harmonics`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ccpp_cosim.propeller.elements import Loads
+from ccpp_cosim.propeller.geometry import Rotor
+from ccpp_cosim.propeller.inflow import InflowState, area_mean, induced_from_phi, solve_phi
+
+APPARENT_MASS = (8.0 / (3.0 * math.pi), 16.0 / (45.0 * math.pi), 16.0 / (45.0 * math.pi))
+HARMONIC_TOLERANCE = 1e-9     # relative change of the harmonic inflow at convergence
+MAX_NEWTON = 12
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """The blade-element–momentum solution for the azimuth-mean (collective) pitch.
+
+    ``v_b`` induced velocity per station [m/s]; ``v_mean`` its area mean [m/s]; ``phi`` the
+    inflow angles [rad] (a warm start for the next solve)."""
+
+    v_b: np.ndarray
+    v_mean: float
+    phi: np.ndarray
+
+
+def equilibrium(rotor: Rotor, omega: float, v_axial: float, collective: float,
+                previous: Equilibrium | None = None) -> Equilibrium:
+    """Solve the axisymmetric inflow at collective pitch ``collective`` [rad], starting near
+    a ``previous`` solution if one is given."""
+    phi = solve_phi(rotor, omega, v_axial, collective + rotor.twist_at,
+                    None if previous is None else previous.phi)
+    v_b = induced_from_phi(rotor, omega, v_axial, phi)
+    return Equilibrium(v_b, area_mean(rotor, v_b), phi)
+
+
+Pair = tuple[float, float]
+#: A 2×2 matrix as (a11, a12, a21, a22).
+Matrix2 = tuple[float, float, float, float]
+
+
+def harmonic_gain(rotor: Rotor, v_axial: float, v0: float, harmonics: Pair) -> float:
+    """K_h [m/s]: the first-harmonic momentum gain (see the module docstring) for mean inflow
+    ``v0`` [m/s] and harmonic amplitudes ``harmonics`` = (v_cos, v_sin) [m/s]."""
+    hub_ratio = rotor.hub_radius / rotor.radius
+    mass_flow = abs(v_axial + v0) + abs(v0)
+    amplitude = math.hypot(harmonics[0], harmonics[1])
+    return (0.5 * mass_flow * (1.0 - hub_ratio ** 4)
+            + 16.0 / (15.0 * math.pi) * (1.0 - hub_ratio ** 5) * amplitude)
+
+
+def harmonic_forcing(rotor: Rotor, loads: Loads) -> Pair:
+    """(M_c, M_s)/(ρπR³) [m²/s²]: the first-harmonic thrust moments, normalised."""
+    scale = rotor.medium.density * math.pi * rotor.radius ** 3
+    return -loads.moment_z / scale, loads.moment_y / scale
+
+
+@dataclass(frozen=True)
+class HarmonicSolution:
+    """Steady first-harmonic inflow: ``x`` = (v_cos, v_sin) [m/s], the revolution-averaged
+    ``loads`` at that inflow, and the Jacobian of the harmonic residual [1] (reusable as the
+    next solve's starting Jacobian)."""
+
+    x: Pair
+    loads: Loads
+    jacobian: Matrix2
+
+
+def steady_harmonics(rotor: Rotor, v_axial: float, eq: Equilibrium,
+                     averaged: Callable[[Pair], Loads], guess: Pair | None = None,
+                     jacobian: Matrix2 | None = None) -> HarmonicSolution:
+    """Solve M_c/(ρπR³) = K_h v_cos, M_s/(ρπR³) = K_h v_sin for x = (v_cos, v_sin) [m/s].
+
+    ``averaged(x)`` returns the revolution-averaged loads for harmonic inflow x. Quasi-Newton:
+    a finite-difference Jacobian (or the ``jacobian`` of a previous solve, started from its
+    ``guess``) improved by Broyden updates; the dependence is nearly linear, so a warm start
+    converges in one or two evaluations. The returned loads belong to the returned x. (Plain
+    floats: at 2×2, numpy's call overhead would cost more than the arithmetic.)
+    """
+    x = (0.0, 0.0) if guess is None else (float(guess[0]), float(guess[1]))
+
+    def residual(x: Pair, loads: Loads) -> Pair:
+        forcing = harmonic_forcing(rotor, loads)
+        gain = harmonic_gain(rotor, v_axial, eq.v_mean, x)
+        return forcing[0] - gain * x[0], forcing[1] - gain * x[1]
+
+    loads = averaged(x)
+    g = residual(x, loads)
+    if g == (0.0, 0.0):
+        return HarmonicSolution(x, loads, (1.0, 0.0, 0.0, 1.0) if jacobian is None else jacobian)
+    if jacobian is None:
+        jacobian = _finite_difference_jacobian(rotor, averaged, residual, x, g)
+    for _ in range(MAX_NEWTON):
+        j11, j12, j21, j22 = jacobian
+        det = j11 * j22 - j12 * j21
+        if det == 0.0 or not math.isfinite(det):
+            break    # no sensitivity to the harmonics: nothing to improve
+        d1 = (-j22 * g[0] + j12 * g[1]) / det
+        d2 = (-j11 * g[1] + j21 * g[0]) / det
+        size = max(abs(x[0] + d1), abs(x[1] + d2), 1e-12)
+        if max(abs(d1), abs(d2)) <= HARMONIC_TOLERANCE * size:
+            break
+        x = (x[0] + d1, x[1] + d2)
+        loads = averaged(x)
+        g_new = residual(x, loads)
+        # Broyden's rank-one update: the secant slope along the step just taken.
+        e1 = g_new[0] - g[0] - (j11 * d1 + j12 * d2)
+        e2 = g_new[1] - g[1] - (j21 * d1 + j22 * d2)
+        norm = d1 * d1 + d2 * d2
+        jacobian = (j11 + e1 * d1 / norm, j12 + e1 * d2 / norm,
+                    j21 + e2 * d1 / norm, j22 + e2 * d2 / norm)
+        g = g_new
+    return HarmonicSolution(x, loads, jacobian)
+
+
+def _finite_difference_jacobian(rotor: Rotor, averaged: Callable[[Pair], Loads],
+                                residual: Callable[[Pair, Loads], Pair], x: Pair,
+                                g: Pair) -> Matrix2:
+    step = 1e-6 * max(abs(x[0]), abs(x[1]), 1e-3 * rotor.radius)
+    shifted = (x[0] + step, x[1])
+    g1 = residual(shifted, averaged(shifted))
+    shifted = (x[0], x[1] + step)
+    g2 = residual(shifted, averaged(shifted))
+    return ((g1[0] - g[0]) / step, (g2[0] - g[0]) / step,
+            (g1[1] - g[1]) / step, (g2[1] - g[1]) / step)
+
+
+def thrust_slope(rotor: Rotor, omega: float) -> float:
+    """k_T = −∂T/∂v0/(ρA) [m/s] of linear blade-element theory."""
+    return (0.5 * rotor.n_blades * rotor.airfoil.cla * abs(omega)
+            * float(rotor.chord_at @ rotor.r) * rotor.dr / rotor.annulus_area)
+
+
+def mean_time_constant(rotor: Rotor, omega: float, v_axial: float, v0: float) -> float:
+    """τ0 [s] of the mean inflow (inf when nothing moves)."""
+    rate = 2.0 * abs(v_axial + v0) + thrust_slope(rotor, omega)
+    return math.inf if rate == 0.0 else APPARENT_MASS[0] * rotor.radius / rate
+
+
+def advance_mean(rotor: Rotor, omega: float, v_axial: float, v0: float, eq: Equilibrium,
+                 dt: float) -> float:
+    """v0 [m/s] after ``dt`` [s] of the mean-inflow lag toward v̄_b (exact for frozen τ0)."""
+    tau = mean_time_constant(rotor, omega, v_axial, v0)
+    return eq.v_mean + (v0 - eq.v_mean) * math.exp(-dt / tau)
+
+
+def harmonic_derivatives(rotor: Rotor, v_axial: float, state: tuple[float, float, float],
+                         loads: Loads) -> Pair:
+    """d(v_cos, v_sin)/dt [m/s²] for the revolution-averaged ``loads`` at inflow ``state``
+    = (v0, v_cos, v_sin) [m/s]."""
+    gain = harmonic_gain(rotor, v_axial, state[0], state[1:])
+    forcing = harmonic_forcing(rotor, loads)
+    inertia = APPARENT_MASS[1] * rotor.radius
+    return (forcing[0] - gain * state[1]) / inertia, (forcing[1] - gain * state[2]) / inertia
+
+
+def harmonic_rate(rotor: Rotor, omega: float, v_axial: float,
+                  state: tuple[float, float, float]) -> float:
+    """An upper estimate of the harmonic states' decay rate [1/s] at ``state`` = (v0, v_cos,
+    v_sin) [m/s], blade-element feedback of linear theory included (explicit sub-steps are kept
+    below 0.5/rate; the amplitude-dependent part of K_h counts twice, as its slope does)."""
+    feedback = thrust_slope(rotor, omega) * rotor.annulus_area / (math.pi * rotor.radius ** 2)
+    gain = harmonic_gain(rotor, v_axial, state[0], (2.0 * state[1], 2.0 * state[2]))
+    return (gain + feedback) / (APPARENT_MASS[1] * rotor.radius)
+
+
+def applied_inflow(eq: Equilibrium, state: tuple[float, float, float]) -> InflowState:
+    """The induced-velocity field for dynamic state (v0, v_cos, v_sin)."""
+    return InflowState(eq.v_b + (state[0] - eq.v_mean), float(state[1]), float(state[2]))
