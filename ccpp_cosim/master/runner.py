@@ -30,13 +30,15 @@ from ccpp_cosim.master.spec import Algorithm, Event, SystemSpec
 
 
 class Pacer(Protocol):
-    """Wall-clock pacing for hardware in the loop (see ccpp_cosim.hw.pacing)."""
+    """Wall-clock pacing for hardware in the loop (ccpp_cosim.hw.pacing.WallClockPacer)."""
 
     def start(self) -> None: ...
 
-    def wait(self, step_index: int) -> None: ...
+    def wait(self, t: float) -> float:
+        """Block until the wall-clock deadline of simulated time ``t`` [s]; return lateness."""
 
-    def report(self) -> dict[str, Any]: ...
+    def report(self) -> Any:
+        """Overruns, worst lateness and jitter; a dataclass with ``as_dict()``."""
 
 
 @dataclass
@@ -250,7 +252,7 @@ class Simulation:
                 if on_step is not None:
                     on_step(time)
                 if pacer is not None:
-                    pacer.wait(k + 1)
+                    pacer.wait(time)
                 if (k + 1) % chunk == 0:
                     bar.update(chunk)
         except SimulationError as error:
@@ -266,7 +268,8 @@ class Simulation:
             self.close()
             result.wall_time = _time.perf_counter() - wall_start
             if pacer is not None:
-                result.pacing = pacer.report()
+                report = pacer.report()
+                result.pacing = report.as_dict() if hasattr(report, "as_dict") else dict(report)
             self._write_summary(out_dir, result)
         return result
 

@@ -6,3 +6,5 @@ Modules, one job each: :mod:`medium` (fluid), :mod:`airfoil` (QPROP section mode
 :mod:`pitt_peters` (dynamic inflow), :mod:`loads` (public load functions), :mod:`model`
 (the ``Propeller`` model the FMU wraps).
 """
+
+from ccpp_cosim import numba_cache  # noqa: F401  (kernel cache that survives FMU unpacking)

@@ -1,0 +1,40 @@
+"""Shaft mechanics, eq. 23 with friction: J dω/dt = T_e − T_load − T_friction (compiled).
+
+Friction T_f = B·ω + T_c·sign(ω); at standstill static friction holds the shaft up to T_c.
+"""
+
+from __future__ import annotations
+
+from ccpp_cosim.bldc.jit import kernel
+from ccpp_cosim.bldc.layout import P_B, P_J, P_LOCK, P_TC
+
+
+@kernel
+def friction_torque(omega: float, drive_torque: float, p) -> float:
+    """Friction torque [N.m] at speed ``omega`` [rad/s]; ``drive_torque`` = T_e − T_load [N.m]."""
+    if omega > 0.0:
+        return p[P_B] * omega + p[P_TC]
+    if omega < 0.0:
+        return p[P_B] * omega - p[P_TC]
+    tc = p[P_TC]
+    return tc if drive_torque > tc else (-tc if drive_torque < -tc else drive_torque)
+
+
+@kernel
+def acceleration(omega: float, t_e: float, t_load: float, p) -> tuple[float, float]:
+    """(dω/dt [rad/s2], friction torque [N.m]); zero acceleration when the rotor is locked."""
+    if p[P_LOCK] != 0.0:
+        return 0.0, 0.0
+    drive = t_e - t_load
+    t_f = friction_torque(omega, drive, p)
+    return (drive - t_f) / p[P_J], t_f
+
+
+@kernel
+def stick(omega_before: float, omega_after: float, t_e: float, t_load: float, p) -> float:
+    """Speed after a step: zero if it crossed zero where static friction can hold the shaft."""
+    if omega_before * omega_after < 0.0 or omega_after == 0.0:
+        drive = t_e - t_load
+        if -p[P_TC] <= drive <= p[P_TC]:
+            return 0.0
+    return omega_after
