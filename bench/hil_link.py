@@ -1,0 +1,116 @@
+"""HIL link benchmark: sustained command/telemetry exchange rate and deadline misses over a pty.
+
+The rig emulator runs in its own process (``ccpp-cosim rig-emulator --pty``, the project's motor
+in first-order mode and the linkage as the plant, lockstep clock: about 0.15 ms of plant per
+2 ms step, standing in for the firmware's response time) and the hardware proxy steps against
+it, paced to the wall clock by :class:`ccpp_cosim.hw.pacing.WallClockPacer`.
+
+A pty ignores the baud rate, so the emulator (``--baud``) models the UART of both directions:
+a reply leaves only after the command's wire time (bytes × 10 bit / baud, 8N1: 36 bytes with
+its delimiter), the emulator's processing time and the reply's own wire time (26 bytes). The pty
+and scheduling latency come on top, so the figures are conservative. Not modelled: the
+byte-by-byte arrival inside a frame (frames are decoded whole) and USB-serial adapter latency
+(1 ms per transfer on FTDI chips unless the latency timer is lowered; add it for a real rig).
+
+Run: ``python bench/hil_link.py [--seconds S]``. Targets: 100 Hz at 115200 baud and 500 Hz at
+1 Mbaud with < 1 % deadline misses on an idle machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from ccpp_cosim.hw.link import wire_time
+from ccpp_cosim.hw.pacing import WallClockPacer
+from ccpp_cosim.hw.protocol import Command, Frame, MsgType, Telemetry, encode_frame
+from ccpp_cosim.hw.proxy import HardwareProxy
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def exchange_bytes() -> int:
+    """Bytes on the wire for one COMMAND and its TELEMETRY, delimiters included."""
+    command = Command.from_si(4.0, True, 1, (200.0, 0.0, 0.0), (1, 0, 0), 1, 0.01)
+    telemetry = Telemetry.from_si(2, 0, 0.01, 100.0, (1.0, 1.0, 1.0))
+    return (len(encode_frame(Frame(MsgType.COMMAND, 1, 1, command.pack())))
+            + len(encode_frame(Frame(MsgType.TELEMETRY, 1, 1, telemetry.pack()))))
+
+
+def start_emulator(baud: int, seconds: float) -> tuple[subprocess.Popen, str]:
+    process = subprocess.Popen([sys.executable, "-m", "ccpp_cosim.cli", "rig-emulator", "--pty",
+                                "--baud", str(baud),
+                                "--plant-mode", "2", "--duration", str(seconds)],
+                               cwd=REPO, text=True, stdout=subprocess.PIPE,
+                               stderr=subprocess.DEVNULL)
+    device = process.stdout.readline().strip()
+    if not device.startswith("/dev/"):
+        process.kill()
+        raise RuntimeError("rig emulator did not start")
+    return process, device
+
+
+def run_case(baud: int, rate: float | None, seconds: float) -> dict[str, float]:
+    """Paced at ``rate`` [Hz] (None: as fast as the link goes) for ``seconds`` of wall time."""
+    process, device = start_emulator(baud, seconds + 15.0)
+    try:
+        proxy = HardwareProxy(port=device, baudrate=baud, emulate_wire_time=False,
+                              timeout=0.05, retries=0, max_link_errors=1000)
+        proxy.initialize(0.0)
+        proxy.set_values({"v_ref": 4.0, "enable": True, "pulse_rate_1": 200.0,
+                          "direction_1": 1})
+        dt = 1.0 / rate if rate else 0.002
+        steps = round(seconds * rate) if rate else 1000
+        pacer = WallClockPacer() if rate else None
+        round_trips = []
+        if pacer:
+            pacer.start()
+        started = time.perf_counter()
+        for k in range(steps):
+            proxy.step(k * dt, dt)
+            round_trips.append(proxy.round_trip)
+            if pacer:
+                pacer.wait((k + 1) * dt)
+        elapsed = time.perf_counter() - started
+        failed = proxy.link_failed_steps
+        proxy.terminate()
+    finally:
+        process.terminate()
+        process.wait(10)
+    report = pacer.report() if pacer else None
+    return {"baud": baud, "target": rate or 0.0, "steps": steps, "rate": steps / elapsed,
+            "misses": report.overruns if report else 0, "failed": failed,
+            "miss_pct": 100 * report.overrun_fraction if report else 0.0,
+            "worst_late_ms": 1e3 * report.worst_lateness if report else 0.0,
+            "rt_mean_ms": 1e3 * statistics.fmean(round_trips),
+            "rt_max_ms": 1e3 * max(round_trips),
+            "wire_ms": 1e3 * wire_time(exchange_bytes(), baud)}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seconds", type=float, default=4.0, help="wall time per paced case")
+    args = parser.parse_args()
+    cases = [(115200, 100.0), (1_000_000, 500.0), (115200, None), (1_000_000, None),
+             (115200, 500.0)]
+    print(f"{'baud':>8} {'target Hz':>9} {'steps':>6} {'rate Hz':>8} {'misses':>7} "
+          f"{'miss %':>7} {'worst late ms':>13} {'RTT mean ms':>11} {'RTT max ms':>10} "
+          f"{'wire ms':>8} {'failed':>6}")
+    for baud, rate in cases:
+        r = run_case(baud, rate, args.seconds)
+        target = f"{r['target']:.0f}" if rate else "max"
+        print(f"{r['baud']:>8} {target:>9} {r['steps']:>6} {r['rate']:>8.1f} {r['misses']:>7} "
+              f"{r['miss_pct']:>7.2f} {r['worst_late_ms']:>13.3f} {r['rt_mean_ms']:>11.3f} "
+              f"{r['rt_max_ms']:>10.3f} {r['wire_ms']:>8.3f} {r['failed']:>6}", flush=True)
+    print(f"wire ms: UART time of one command + telemetry exchange ({exchange_bytes()} bytes, "
+          "8N1); "
+          "115200 baud cannot carry 500 Hz (last line, shown for contrast).")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

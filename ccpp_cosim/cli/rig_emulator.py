@@ -1,0 +1,89 @@
+"""``ccpp-cosim rig-emulator``: serve the rig protocol on a pty or a local TCP port.
+
+The plant is the project's own motor, linkage and propeller models (:func:`project_plant`).
+The pty's device path (or the ``socket://`` URL) is printed on the first line of stdout; pass
+it to ``ccpp-cosim run --hil PORT`` or to the proxy's ``port`` parameter.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+from ccpp_cosim.hw.emulator import FaultPlan, PtyChannel, RigEmulator, TcpChannel
+
+NAME = "rig-emulator"
+HELP = "serve the rig protocol on a pty or a 127.0.0.1 TCP port, driven by the plant models"
+
+_FAULT_HELP = {
+    "bit_flip_every": "flip one bit in every Nth frame sent",
+    "drop_every": "drop every Nth frame sent",
+    "duplicate_every": "send every Nth frame twice",
+    "delay_every": "hold every Nth frame for --delay-s seconds",
+    "delay_s": "delay of a held frame [s]",
+    "garbage_every": "prefix every Nth frame with random bytes",
+    "garbage_bytes": "length of a garbage burst [bytes]",
+    "stall_after": "freeze the rig after its Nth frame (a firmware hang)",
+    "stall_s": "length of the stall [s]",
+    "vanish_after": "close the port after the Nth frame",
+    "seed": "random seed of flipped bits and garbage",
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    where = parser.add_mutually_exclusive_group(required=True)
+    where.add_argument("--pty", action="store_true", help="serve on a new pseudo-terminal")
+    where.add_argument("--tcp", type=int, metavar="PORT",
+                       help="serve on 127.0.0.1:PORT (0 picks a free port)")
+    parser.add_argument("--clock", choices=("lockstep", "realtime"), default="lockstep",
+                        help="lockstep: each command advances the plant by its dt (default); "
+                             "realtime: the plant follows the wall clock, as a rig")
+    parser.add_argument("--plant-mode", type=int, choices=(0, 1, 2), default=1,
+                        help="motor model: 0 switching, 1 average (default), 2 first-order")
+    parser.add_argument("--baud", type=int, default=0,
+                        help="emulate the UART wire time at this baud rate (0: off)")
+    parser.add_argument("--watchdog", type=float, default=0.5,
+                        help="host silence that makes the rig safe [s] (HELLO may change it)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="stop after this many seconds (default: until Ctrl-C)")
+    faults = parser.add_argument_group("fault injection (on the frames the rig sends)")
+    for field in dataclasses.fields(FaultPlan):
+        flag = "--" + field.name.replace("_", "-")
+        faults.add_argument(flag, type=type(field.default), default=field.default,
+                            help=_FAULT_HELP.get(field.name, field.name))
+
+
+def fault_plan(args: argparse.Namespace) -> FaultPlan:
+    return FaultPlan(**{f.name: getattr(args, f.name) for f in dataclasses.fields(FaultPlan)})
+
+
+def run(args: argparse.Namespace) -> int:
+    from ccpp_cosim.hw.plant import project_plant
+    try:
+        plant = project_plant(args.plant_mode)
+    except ImportError as error:
+        print(f"rig-emulator: {error}", file=sys.stderr)
+        return 2
+    try:
+        channel = PtyChannel() if args.pty else TcpChannel(args.tcp)
+    except OSError as error:
+        print(f"rig-emulator: cannot open the port: {error}", file=sys.stderr)
+        return 2
+    emulator = RigEmulator(channel, plant, lockstep=args.clock == "lockstep",
+                           faults=fault_plan(args), baudrate=args.baud or None,
+                           watchdog_s=args.watchdog)
+    print(channel.device, flush=True)
+    print(f"rig emulator ({args.clock}, motor mode {args.plant_mode}) serving on "
+          f"{channel.device}; Ctrl-C stops", file=sys.stderr, flush=True)
+    try:
+        emulator.serve(duration=args.duration)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        channel.close()
+    snap = emulator.snapshot()
+    print(f"rig emulator stopped: state {snap.state.name}, outputs "
+          f"{'safe' if snap.outputs_safe else 'LIVE'}, injected {dict(emulator.injected)}",
+          file=sys.stderr)
+    return 0

@@ -1,0 +1,439 @@
+"""A rig emulator: serves the rig side of the protocol on a pty or a TCP port, driven by a plant.
+
+It behaves as the firmware does (``firmware/ccpp_rig/``): the state machine of
+:mod:`ccpp_cosim.hw.states`, a watchdog that makes the outputs safe and enters FAULT when the host
+is silent, refusal of out-of-range commands. Its clock is either the wall clock (as a rig) or
+``lockstep``: each new COMMAND advances the plant by the command's ``dt`` (repeated step indices
+do not advance it again), which makes HIL tests deterministic.
+
+Faults are injected on the frames the rig sends (:class:`FaultPlan`); what was injected is counted
+in :attr:`RigEmulator.injected` so a test can compare it with what the host detected.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import select
+import socket
+import threading
+import time
+import tty
+from collections import Counter
+from dataclasses import dataclass, field
+
+from ccpp_cosim.hw.link import FrameDecoder, LinkCounters, SequenceTracker, wire_time
+from ccpp_cosim.hw.plant import PlantCommand, PlantReading, RigPlant
+from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Capability, Command, FaultFlag, Frame,
+                                    Hello, Identity, MsgType, Nack, NackCode, ProtocolError,
+                                    Status, Telemetry, encode_frame)
+from ccpp_cosim.hw.states import WATCHED_STATES, RigState, next_state
+
+LOOP_POLL = 0.002            # s, longest the emulator blocks before it checks its clocks
+
+
+# ---------------------------------------------------------------- transports
+
+class PtyChannel:
+    """The master end of a pseudo-terminal pair; the host opens :attr:`device` with pyserial.
+
+    The slave stays open here too, so the host may close and reopen it without a hang-up.
+    """
+
+    def __init__(self) -> None:
+        self._master, self._slave = os.openpty()
+        tty.setraw(self._slave)
+        self.device = os.ttyname(self._slave)
+        self.closed = False
+
+    def read(self, timeout: float) -> bytes:
+        ready, _, _ = select.select([self._master], [], [], max(timeout, 0.0))
+        if not ready:
+            return b""
+        try:
+            return os.read(self._master, 4096)
+        except OSError:
+            return b""
+
+    def write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            written = os.write(self._master, view)
+            view = view[written:]
+
+    def close(self) -> None:
+        """Close both ends: to the host the port vanishes."""
+        if not self.closed:
+            self.closed = True
+            os.close(self._master)
+            os.close(self._slave)
+
+
+class TcpChannel:
+    """A TCP server on 127.0.0.1 for one host at a time (pyserial ``socket://127.0.0.1:PORT``)."""
+
+    def __init__(self, port: int = 0) -> None:
+        self._server = socket.create_server(("127.0.0.1", port))
+        self.port = self._server.getsockname()[1]
+        self.device = f"socket://127.0.0.1:{self.port}"
+        self._client: socket.socket | None = None
+        self.closed = False
+
+    def read(self, timeout: float) -> bytes:
+        if self._client is None:
+            ready, _, _ = select.select([self._server], [], [], max(timeout, 0.0))
+            if ready:
+                self._client, _ = self._server.accept()
+                self._client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            return b""
+        ready, _, _ = select.select([self._client], [], [], max(timeout, 0.0))
+        if not ready:
+            return b""
+        try:
+            data = self._client.recv(4096)
+        except OSError:
+            data = b""
+        if not data:                      # the host hung up; wait for the next one
+            self._client.close()
+            self._client = None
+        return data
+
+    def write(self, data: bytes) -> None:
+        if self._client is not None:
+            try:
+                self._client.sendall(data)
+            except OSError:
+                self._client.close()
+                self._client = None
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            if self._client is not None:
+                self._client.close()
+            self._server.close()
+
+
+# ---------------------------------------------------------------- fault injection
+
+@dataclass(frozen=True)
+class FaultPlan:
+    """Which of the rig's outgoing frames to damage: ``*_every = n`` hits frames n, 2n, 3n, …
+    (0 = never). A stall freezes the whole rig (no reading, no writing, no watchdog: a firmware
+    hang) for ``stall_s`` after frame ``stall_after``; the port vanishes after frame
+    ``vanish_after``. ``seed`` fixes the flipped bits and the garbage bytes."""
+
+    bit_flip_every: int = 0
+    drop_every: int = 0
+    duplicate_every: int = 0
+    delay_every: int = 0
+    delay_s: float = 0.0
+    garbage_every: int = 0
+    garbage_bytes: int = 16
+    stall_after: int = 0
+    stall_s: float = 0.0
+    vanish_after: int = 0
+    seed: int = 1
+
+    def hits(self, every: int, n: int) -> bool:
+        return every > 0 and n % every == 0
+
+
+def flip_one_bit(data: bytes, rng: random.Random) -> bytes:
+    """Flip one bit of an encoded frame (not its delimiter) so that no new 0x00 appears."""
+    out = bytearray(data)
+    index = rng.randrange(len(out) - 1)
+    bits = [b for b in range(8) if out[index] ^ (1 << b)]
+    out[index] ^= 1 << rng.choice(bits)
+    return bytes(out)
+
+
+# ---------------------------------------------------------------- the rig
+
+@dataclass
+class RigSnapshot:
+    """What the rig is doing now (read by tests and the CLI)."""
+
+    state: RigState
+    faults: int
+    command: PlantCommand
+    rig_time: float
+    safe_events: list[tuple[float, str]] = field(default_factory=list)
+
+    @property
+    def outputs_safe(self) -> bool:
+        return self.command.is_safe
+
+
+class RigEmulator:
+    """The rig side of the protocol over a channel (:class:`PtyChannel`, :class:`TcpChannel`).
+
+    ``baudrate`` (None: off) emulates the UART's wire time in both directions: a reply leaves
+    only after the request's wire time (its last byte's arrival), the rig's processing time and
+    the reply's own wire time, so a host on a pty sees the round trip of a real UART.
+    Run :meth:`serve` in the foreground or :meth:`start` / :meth:`stop` in a thread.
+    """
+
+    def __init__(self, channel: PtyChannel | TcpChannel, plant: RigPlant, *,
+                 lockstep: bool = True, faults: FaultPlan = FaultPlan(),
+                 baudrate: int | None = None, rig_id: str = "ccpp-rig-emulator",
+                 serial_number: int = 1, watchdog_s: float = 0.5) -> None:
+        self.channel: PtyChannel | TcpChannel | None = channel
+        self.plant = plant
+        self.lockstep = lockstep
+        self.faults = faults
+        self.baudrate = baudrate
+        self.rig_id = rig_id
+        self.serial_number = serial_number
+        self.watchdog_s = watchdog_s
+        self.counters = LinkCounters()
+        self.injected: Counter[str] = Counter()
+        self._decoder = FrameDecoder(self.counters)
+        self._rx_seq = SequenceTracker(self.counters)
+        self._rng = random.Random(faults.seed)
+        self._tx_seq = 0
+        self._outbox: list[tuple[float, bytes]] = []
+        self._wire_free_at = 0.0
+        self._rx_wire = 0.0
+        self._stalled_until = 0.0
+        self._stall_done = False
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._boot = time.perf_counter()
+        self.state = RigState.IDLE
+        self.fault_flags = 0
+        self.command = PlantCommand()
+        plant.reset()                      # boot: a first step compiles the plant's kernels,
+        plant.advance(self.command, 1e-3)  # which must not happen while a host waits
+        self.reading: PlantReading = plant.reset()
+        self.plant_time = 0.0
+        self.last_step: int | None = None
+        self._last_rx = self._boot
+        self.safe_events: list[tuple[float, str]] = []
+
+    @property
+    def device(self) -> str:
+        return self.channel.device if self.channel is not None else ""
+
+    def snapshot(self) -> RigSnapshot:
+        with self._lock:
+            return RigSnapshot(self.state, self.fault_flags, self.command, self._rig_time(),
+                               list(self.safe_events))
+
+    # ------------------------------------------------------------ running
+
+    def start(self) -> RigEmulator:
+        self._thread = threading.Thread(target=self.serve, name="rig-emulator", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+        if self.channel is not None:
+            self.channel.close()
+
+    def __enter__(self) -> RigEmulator:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def wait_until_stopped(self, timeout: float) -> bool:
+        if self._thread is None:
+            return True
+        self._thread.join(timeout)
+        return not self._thread.is_alive()
+
+    def serve(self, duration: float | None = None) -> None:
+        """Serve until :meth:`stop`, ``duration`` [s], or the port vanished and the rig is safe."""
+        end = None if duration is None else time.perf_counter() + duration
+        while not self._stop.is_set():
+            now = time.perf_counter()
+            if end is not None and now >= end:
+                break
+            if now < self._stalled_until:
+                time.sleep(min(self._stalled_until - now, LOOP_POLL))
+                continue
+            self._flush(now)
+            wait = LOOP_POLL
+            if self._outbox:
+                wait = max(min(wait, self._outbox[0][0] - now), 0.0)
+            if self.channel is None:
+                time.sleep(wait)
+                data = b""
+            else:
+                data = self.channel.read(wait)
+            with self._lock:
+                now = time.perf_counter()
+                if not self.lockstep:
+                    self._advance_realtime(now)
+                for frame in self._decoder.feed(data):
+                    self._last_rx = now
+                    if frame.type == MsgType.HELLO:     # a new session: sequence restarts
+                        self._rx_seq.last = None
+                    if self._rx_seq.observe(frame.seq) == "new":
+                        self._rx_wire = (wire_time(len(encode_frame(frame)), self.baudrate)
+                                         if self.baudrate else 0.0)
+                        self._handle(frame)
+                self._check_watchdog(now)
+            if self.channel is None and self.state not in WATCHED_STATES:
+                break
+        with self._lock:
+            self._make_safe("emulator stopped")
+
+    # ------------------------------------------------------------ rig behaviour
+
+    def _rig_time(self) -> float:
+        return self.plant_time if self.lockstep else time.perf_counter() - self._boot
+
+    def _make_safe(self, reason: str) -> None:
+        if not self.command.is_safe or not self.safe_events:
+            self.safe_events.append((self._rig_time(), reason))
+        self.command = self.command.safe()
+
+    def _enter_fault(self, flag: FaultFlag, reason: str) -> None:
+        self.fault_flags |= flag
+        self.state = RigState.FAULT
+        self._make_safe(reason)
+
+    def _check_watchdog(self, now: float) -> None:
+        if self.state in WATCHED_STATES and now - self._last_rx > self.watchdog_s:
+            self._enter_fault(FaultFlag.WATCHDOG, "watchdog: host silent")
+
+    def _advance_realtime(self, now: float) -> None:
+        target = now - self._boot
+        if target > self.plant_time:
+            self.reading = self.plant.advance(self.command, target - self.plant_time)
+            self.plant_time = target
+
+    def _status(self) -> bytes:
+        return Status(self.state, self.fault_flags, round(self._rig_time() * 1e6)).pack()
+
+    def _handle(self, frame: Frame) -> None:
+        try:
+            msg = MsgType(frame.type)
+        except ValueError:
+            self._nack(frame, NackCode.UNKNOWN_TYPE)
+            return
+        try:
+            if msg == MsgType.HELLO:
+                self._on_hello(frame)
+            elif msg == MsgType.COMMAND:
+                self._on_command(frame)
+            elif msg == MsgType.HEARTBEAT:
+                self._reply(MsgType.TELEMETRY, frame, self._telemetry())
+            elif msg in (MsgType.ARM, MsgType.SAFE, MsgType.CLEAR_FAULT):
+                self._on_control(msg, frame)
+            else:
+                self._nack(frame, NackCode.UNKNOWN_TYPE)
+        except ProtocolError:
+            self._nack(frame, NackCode.BAD_LENGTH)
+
+    def _on_hello(self, frame: Frame) -> None:
+        hello = Hello.unpack(frame.payload)
+        if hello.version != PROTOCOL_VERSION:
+            self._nack(frame, NackCode.BAD_VERSION)
+            return
+        if hello.watchdog_ms > 0:
+            self.watchdog_s = hello.watchdog_ms / 1000.0
+        self.state = next_state(self.state, MsgType.HELLO)
+        self._make_safe("hello")
+        caps = Capability.LOCKSTEP if self.lockstep else Capability.NONE
+        self._reply(MsgType.IDENTITY, frame, Identity(
+            PROTOCOL_VERSION, self.state, caps, self.serial_number, self.rig_id,
+            "emulator-1").pack())
+
+    def _on_control(self, msg: MsgType, frame: Frame) -> None:
+        after = next_state(self.state, msg)
+        if after is None:
+            self._nack(frame, NackCode.BAD_STATE)
+            return
+        if msg == MsgType.SAFE:
+            self._make_safe("host: safe")
+        if msg == MsgType.CLEAR_FAULT:
+            self.fault_flags = 0
+        self.state = after
+        self._reply(MsgType.STATUS, frame, self._status())
+
+    def _on_command(self, frame: Frame) -> None:
+        command = Command.unpack(frame.payload)
+        if next_state(self.state, MsgType.COMMAND) is None:
+            self._nack(frame, NackCode.BAD_STATE)
+            return
+        if (command.v_ref_mv > 10_000 or command.direction not in (1, -1)
+                or any(d not in (-1, 0, 1) for d in command.direction_j)
+                or any(r > 100_000_000 for r in command.pulse_rate_mpps)):
+            self._enter_fault(FaultFlag.BAD_COMMAND, "refused command")
+            self._nack(frame, NackCode.BAD_VALUE)
+            return
+        self.state = RigState.RUNNING
+        self.command = PlantCommand(command.v_ref, command.enable, command.direction,
+                                    command.pulse_rates, command.direction_j)
+        if self.lockstep and command.step != self.last_step:
+            self.reading = self.plant.advance(self.command, command.dt)
+            self.plant_time += command.dt
+        self.last_step = command.step
+        self._reply(MsgType.TELEMETRY, frame, self._telemetry())
+
+    def _telemetry(self) -> bytes:
+        return Telemetry.from_si(self.state, self.fault_flags, self._rig_time(),
+                                 self.reading.hall_speed_rpm, self.reading.v_pots).pack()
+
+    def _nack(self, request: Frame, code: NackCode) -> None:
+        self._reply(MsgType.NACK, request,
+                    Nack(request.type, code, self.state, self.fault_flags).pack())
+
+    # ------------------------------------------------------------ sending, with faults
+
+    def _reply(self, msg_type: MsgType, request: Frame, payload: bytes) -> None:
+        self._tx_seq = (self._tx_seq + 1) & 0xFFFF
+        n = self._tx_seq
+        data = encode_frame(Frame(msg_type, self._tx_seq, request.seq, payload))
+        plan, now = self.faults, time.perf_counter()
+        copies = [data]
+        if plan.hits(plan.drop_every, n):
+            self.injected["drop"] += 1
+            copies = []
+        else:
+            if plan.hits(plan.bit_flip_every, n):
+                self.injected["bit_flip"] += 1
+                copies = [flip_one_bit(data, self._rng)]
+            if plan.hits(plan.garbage_every, n):
+                self.injected["garbage"] += 1
+                copies[0] = self._rng.randbytes(plan.garbage_bytes) + copies[0]
+            if plan.hits(plan.duplicate_every, n):
+                self.injected["duplicate"] += 1
+                copies.append(copies[0])
+        release = now + self._rx_wire     # the request's last byte "arrives" only then
+        if plan.hits(plan.delay_every, n):
+            self.injected["delay"] += 1
+            release = now + plan.delay_s
+        for chunk in copies:
+            release = max(release, self._outbox[-1][0] if self._outbox else 0.0)
+            if self.baudrate:
+                release = max(release, self._wire_free_at) + wire_time(len(chunk), self.baudrate)
+                self._wire_free_at = release
+            self._outbox.append((release, chunk))
+            self.counters.frames_sent += 1
+        if plan.stall_after and n >= plan.stall_after and not self._stall_done:
+            self._stall_done = True
+            self._flush(float("inf"))            # frame n goes out, then the rig freezes
+            self.injected["stall"] += 1
+            self._stalled_until = now + plan.stall_s
+        if plan.vanish_after and n >= plan.vanish_after and self.channel is not None:
+            self._flush(float("inf"))
+            self.injected["vanish"] += 1
+            self.channel.close()
+            self.channel = None
+
+    def _flush(self, now: float) -> None:
+        while self._outbox and self._outbox[0][0] <= now:
+            _, chunk = self._outbox.pop(0)
+            if self.channel is not None:
+                try:
+                    self.channel.write(chunk)
+                except OSError:
+                    pass

@@ -1,0 +1,321 @@
+// CCPP test rig firmware: the rig side of protocol version 1 (ccpp_cosim/hw/PROTOCOL.md).
+//
+// Board: Arduino Mega 2560 (ATmega2560, 16 MHz, 5 V). Not run in this repository; the rig emulator
+// (ccpp_cosim/hw/emulator.py) implements the same protocol, and rig_protocol.c is tested on the
+// host against ccpp_cosim/hw/test_vectors.json.
+//
+// Electronics (pins below):
+// - BLDC servo amplifier: enable (digital, active high), direction (digital), reference 0-10 V from
+//   a 31 kHz PWM pin through a 2nd-order RC filter and a x2 op-amp stage (0-5 V -> 0-10 V).
+// - Three stepper drivers, STEP/DIR; steps come from a 20 kHz timer interrupt (phase accumulator),
+//   so the highest rate is 10 000 pulse/s (one pulse per two ticks).
+// - Three linear potentiometers on A0-A2 (10-bit ADC, 5 V reference).
+// - Three Hall sensors on interrupt pins 2, 3, 18; the speed is 60 / (edge period x edges per rev).
+// - Safety: software watchdog (host silence -> safe outputs, FAULT) and the AVR hardware watchdog
+//   (a hung loop resets the MCU; setup() starts with safe outputs, state IDLE).
+
+#include <avr/wdt.h>
+#include <avr/interrupt.h>
+#include "rig_protocol.h"
+
+// ---------------------------------------------------------------- pins and constants
+const uint8_t PIN_DRIVE_ENABLE = 22;
+const uint8_t PIN_DRIVE_DIR = 23;
+const uint8_t PIN_V_REF_PWM = 11;            // Timer1 OC1A; 31 kHz PWM (prescaler set in setup)
+const uint8_t PIN_STEP[3] = {30, 32, 34};
+const uint8_t PIN_DIR[3] = {31, 33, 35};
+const uint8_t PIN_POT[3] = {A0, A1, A2};
+const uint8_t PIN_HALL[3] = {2, 3, 18};
+const uint8_t PIN_ESTOP = 24;                // active low, pulled up
+
+const uint32_t SERIAL_BAUD = 115200;         // 1000000 also works on the Mega's 16U2
+const uint8_t MOTOR_POLES = 12;              // paper Table 2 (6 pole pairs)
+const uint16_t HALL_EDGES_PER_REV = 3 * MOTOR_POLES;   // 3 sensors x 2 edges x poles/2
+const uint32_t HALL_STALL_US = 200000UL;     // enabled, reference > 0.5 V, no edge: HALL_STALL
+const uint32_t STEP_TICK_HZ = 20000UL;
+const uint32_t MAX_PULSE_MPPS = 10000000UL;  // 10 000 pulse/s
+const uint32_t SERIAL_NUMBER = 1;
+
+// ---------------------------------------------------------------- state
+static uint8_t rig_state = RIG_IDLE;
+static uint16_t fault_flags = 0;
+static uint32_t watchdog_ms = 500;
+static uint32_t last_rx_ms = 0;
+static uint16_t tx_seq = 0;
+static uint16_t last_host_seq = 0;
+static bool host_seq_known = false;
+static rig_rx rx;
+static rig_command applied;                  // what the outputs are doing now
+
+// Step generation, shared with the timer ISR.
+static volatile uint32_t step_increment[3];  // phase increment per tick, 2^32 = one pulse
+static volatile uint32_t step_phase[3];
+static volatile uint8_t step_high[3];
+
+// Hall timing, shared with the pin ISRs.
+static volatile uint32_t hall_last_edge_us = 0;
+static volatile uint32_t hall_period_us = 0;
+
+// ---------------------------------------------------------------- outputs
+static void write_v_ref(uint16_t mv)
+{
+    // 0-10000 mV -> 0-255 duty of the 0-5 V PWM, doubled by the analogue stage.
+    uint32_t duty = ((uint32_t)mv * 255UL + 5000UL) / 10000UL;
+    analogWrite(PIN_V_REF_PWM, (int)duty);
+}
+
+static void apply_outputs(const rig_command *c)
+{
+    noInterrupts();
+    for (uint8_t j = 0; j < 3; ++j) {
+        uint32_t rate = c->direction_j[j] == 0 ? 0 : c->pulse_rate_mpps[j];
+        // increment = rate / 1000 / STEP_TICK_HZ * 2^32
+        step_increment[j] = (uint32_t)(((uint64_t)rate << 32) / (1000ULL * STEP_TICK_HZ));
+    }
+    interrupts();
+    for (uint8_t j = 0; j < 3; ++j)
+        digitalWrite(PIN_DIR[j], c->direction_j[j] > 0 ? HIGH : LOW);
+    digitalWrite(PIN_DRIVE_DIR, c->direction > 0 ? HIGH : LOW);
+    write_v_ref(c->enable ? c->v_ref_mv : 0);
+    digitalWrite(PIN_DRIVE_ENABLE, c->enable ? HIGH : LOW);
+    applied = *c;
+}
+
+// Motor disabled, reference 0 V, no step pulses (the drivers stay energised: actuators held).
+static void make_safe(void)
+{
+    digitalWrite(PIN_DRIVE_ENABLE, LOW);
+    write_v_ref(0);
+    noInterrupts();
+    for (uint8_t j = 0; j < 3; ++j)
+        step_increment[j] = 0;
+    interrupts();
+    applied.enable = 0;
+    applied.v_ref_mv = 0;
+    for (uint8_t j = 0; j < 3; ++j)
+        applied.pulse_rate_mpps[j] = 0;
+}
+
+static void enter_fault(uint16_t flag)
+{
+    make_safe();
+    fault_flags |= flag;
+    rig_state = RIG_FAULT;
+}
+
+// ---------------------------------------------------------------- interrupts
+ISR(TIMER3_COMPA_vect)
+{
+    for (uint8_t j = 0; j < 3; ++j) {
+        if (step_high[j]) {                       // end the pulse one tick later (50 us wide)
+            digitalWrite(PIN_STEP[j], LOW);
+            step_high[j] = 0;
+            continue;
+        }
+        uint32_t before = step_phase[j];
+        step_phase[j] = before + step_increment[j];
+        if (step_phase[j] < before) {             // wrapped: one pulse due
+            digitalWrite(PIN_STEP[j], HIGH);
+            step_high[j] = 1;
+        }
+    }
+}
+
+static void hall_edge(void)
+{
+    uint32_t now = micros();
+    hall_period_us = now - hall_last_edge_us;
+    hall_last_edge_us = now;
+}
+
+// ---------------------------------------------------------------- sensors
+static int32_t hall_centi_rpm(void)
+{
+    noInterrupts();
+    uint32_t period = hall_period_us, last = hall_last_edge_us;
+    interrupts();
+    uint32_t since = micros() - last;
+    if (period == 0 || since > HALL_STALL_US)
+        return 0;
+    if (since > period)
+        period = since;                          // slowing down: the open interval bounds it
+    // rpm = 60e6 / (period_us * edges_per_rev); x100 for the wire
+    int32_t centi = (int32_t)(6000000000ULL / ((uint64_t)period * HALL_EDGES_PER_REV));
+    return applied.direction < 0 ? -centi : centi;
+}
+
+static uint16_t pot_mv(uint8_t j)
+{
+    return (uint16_t)(((uint32_t)analogRead(PIN_POT[j]) * 5000UL + 511UL) / 1023UL);
+}
+
+static void check_interlocks(void)
+{
+    if (digitalRead(PIN_ESTOP) == LOW && rig_state != RIG_FAULT)
+        enter_fault(RIG_F_ESTOP);
+    if (rig_state == RIG_RUNNING && applied.enable && applied.v_ref_mv > 500) {
+        noInterrupts();
+        uint32_t last = hall_last_edge_us;
+        interrupts();
+        if (micros() - last > 4 * HALL_STALL_US)
+            enter_fault(RIG_F_HALL_STALL);
+    }
+    if ((rig_state == RIG_ARMED || rig_state == RIG_RUNNING)
+        && millis() - last_rx_ms > watchdog_ms)
+        enter_fault(RIG_F_WATCHDOG);
+}
+
+// ---------------------------------------------------------------- replies
+static void send_frame(uint8_t type, uint16_t ack, const uint8_t *payload, size_t n)
+{
+    uint8_t wire[RIG_MAX_WIRE];
+    size_t len = rig_frame_encode(type, ++tx_seq, ack, payload, n, wire);
+    Serial.write(wire, len);
+}
+
+static void send_nack(const rig_frame *f, uint8_t code)
+{
+    uint8_t p[RIG_NACK_SIZE];
+    send_frame(RIG_NACK, f->seq, p, rig_nack_pack(f->type, code, rig_state, fault_flags, p));
+}
+
+static void send_status(const rig_frame *f)
+{
+    uint8_t p[RIG_STATUS_SIZE];
+    send_frame(RIG_STATUS, f->seq, p, rig_status_pack(rig_state, fault_flags, micros(), p));
+}
+
+static void send_telemetry(const rig_frame *f)
+{
+    rig_telemetry t;
+    t.state = rig_state;
+    t.faults = fault_flags;
+    t.time_us = micros();
+    t.hall_centi_rpm = hall_centi_rpm();
+    for (uint8_t j = 0; j < 3; ++j)
+        t.v_pot_mv[j] = pot_mv(j);
+    uint8_t p[RIG_TELEMETRY_SIZE];
+    send_frame(RIG_TELEMETRY, f->seq, p, rig_telemetry_pack(&t, p));
+}
+
+// ---------------------------------------------------------------- requests
+static void handle(const rig_frame *f)
+{
+    switch (f->type) {
+    case RIG_HELLO: {
+        if (f->payload_len != RIG_HELLO_SIZE) { send_nack(f, RIG_BAD_LENGTH); return; }
+        if (f->payload[0] != RIG_PROTOCOL_VERSION) { send_nack(f, RIG_BAD_VERSION); return; }
+        uint16_t ms = (uint16_t)(f->payload[1] | (f->payload[2] << 8));
+        if (ms > 0)
+            watchdog_ms = ms;
+        make_safe();
+        if (rig_state != RIG_FAULT)
+            rig_state = RIG_IDLE;
+        uint8_t p[9 + 64 + 64];
+        send_frame(RIG_IDENTITY, f->seq, p,
+                   rig_identity_pack(rig_state, 0, SERIAL_NUMBER, "ccpp-rig", "fw-1.0", p));
+        return;
+    }
+    case RIG_ARM:
+        if (rig_state != RIG_IDLE && rig_state != RIG_ARMED) { send_nack(f, RIG_BAD_STATE); return; }
+        rig_state = RIG_ARMED;
+        send_status(f);
+        return;
+    case RIG_SAFE:
+        make_safe();
+        if (rig_state != RIG_FAULT)
+            rig_state = RIG_IDLE;
+        send_status(f);
+        return;
+    case RIG_CLEAR_FAULT:
+        if (rig_state != RIG_FAULT && rig_state != RIG_IDLE) { send_nack(f, RIG_BAD_STATE); return; }
+        make_safe();
+        fault_flags = 0;
+        rig_state = RIG_IDLE;
+        send_status(f);
+        return;
+    case RIG_HEARTBEAT:
+        send_telemetry(f);
+        return;
+    case RIG_COMMAND: {
+        rig_command c;
+        if (rig_command_unpack(f->payload, f->payload_len, &c) != 0) { send_nack(f, RIG_BAD_LENGTH); return; }
+        if (rig_state != RIG_ARMED && rig_state != RIG_RUNNING) { send_nack(f, RIG_BAD_STATE); return; }
+        bool in_range = rig_command_valid(&c);
+        for (uint8_t j = 0; j < 3; ++j)
+            in_range = in_range && c.pulse_rate_mpps[j] <= MAX_PULSE_MPPS;
+        if (!in_range) {
+            enter_fault(RIG_F_BAD_COMMAND);
+            send_nack(f, RIG_BAD_VALUE);
+            return;
+        }
+        apply_outputs(&c);                       // absolute values: a retried step is harmless
+        rig_state = RIG_RUNNING;
+        send_telemetry(f);
+        return;
+    }
+    default:
+        send_nack(f, RIG_UNKNOWN_TYPE);
+    }
+}
+
+static void receive(void)
+{
+    while (Serial.available() > 0) {
+        int len = rig_rx_feed(&rx, (uint8_t)Serial.read());
+        if (len <= 0)
+            continue;                            // mid-frame, idle delimiter or overlong chunk
+        uint8_t buf[RIG_MAX_FRAME];
+        rig_frame f;
+        if (rig_frame_decode(rx.buf, (size_t)len, buf, sizeof buf, &f) != 0)
+            continue;                            // corrupt: resync at the next delimiter
+        last_rx_ms = millis();
+        if (f.type == RIG_HELLO)
+            host_seq_known = false;              // a new session
+        if (host_seq_known) {
+            uint16_t diff = (uint16_t)(f.seq - last_host_seq);
+            if (diff == 0 || diff >= 0x8000)
+                continue;                        // duplicate or late: already handled
+        }
+        last_host_seq = f.seq;
+        host_seq_known = true;
+        handle(&f);
+    }
+}
+
+// ---------------------------------------------------------------- Arduino entry points
+void setup()
+{
+    wdt_disable();
+    pinMode(PIN_DRIVE_ENABLE, OUTPUT);
+    digitalWrite(PIN_DRIVE_ENABLE, LOW);         // safe before anything else
+    pinMode(PIN_DRIVE_DIR, OUTPUT);
+    pinMode(PIN_V_REF_PWM, OUTPUT);
+    pinMode(PIN_ESTOP, INPUT_PULLUP);
+    for (uint8_t j = 0; j < 3; ++j) {
+        pinMode(PIN_STEP[j], OUTPUT);
+        pinMode(PIN_DIR[j], OUTPUT);
+        pinMode(PIN_HALL[j], INPUT_PULLUP);
+        attachInterrupt(digitalPinToInterrupt(PIN_HALL[j]), hall_edge, CHANGE);
+    }
+    TCCR1B = (TCCR1B & 0xF8) | 0x01;            // Timer1 prescaler 1: PWM on pin 11 at 31 kHz
+    make_safe();
+    // Timer3: CTC at STEP_TICK_HZ for the step generator.
+    noInterrupts();
+    TCCR3A = 0;
+    TCCR3B = (1 << WGM32) | (1 << CS31);         // CTC, prescaler 8 -> 2 MHz
+    OCR3A = (uint16_t)(2000000UL / STEP_TICK_HZ - 1);
+    TIMSK3 = (1 << OCIE3A);
+    interrupts();
+    rig_rx_reset(&rx);
+    Serial.begin(SERIAL_BAUD);
+    last_rx_ms = millis();
+    wdt_enable(WDTO_120MS);                      // hardware watchdog: a hung loop resets to safe
+}
+
+void loop()
+{
+    wdt_reset();
+    receive();
+    check_interlocks();
+}
