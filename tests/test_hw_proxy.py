@@ -377,7 +377,7 @@ def start_cli_emulator(*options: str) -> tuple[subprocess.Popen, str]:
     if not device.startswith("/dev/"):
         process.kill()
         _, err = process.communicate(timeout=10)
-        pytest.skip(f"rig emulator did not start: {err.strip().splitlines()[-1:]}")
+        pytest.fail(f"rig emulator did not start: {err.strip().splitlines()[-1:]}")
     return process, device
 
 
@@ -412,7 +412,7 @@ def test_proxy_over_the_link_equals_the_plant_stepped_directly() -> None:
     direct = subprocess.run([sys.executable, "-c", DIRECT_RUN], cwd=REPO, text=True,
                             capture_output=True, timeout=120)
     if direct.returncode != 0:
-        pytest.skip(f"project plant not available: {direct.stderr.strip().splitlines()[-1:]}")
+        pytest.fail(f"project plant not available: {direct.stderr.strip().splitlines()[-1:]}")
     readings = json.loads(direct.stdout)
     process, device = start_cli_emulator("--plant-mode", "1")
     try:

@@ -268,9 +268,9 @@ def test_results_header_carries_units_and_decimation(tmp_path: Path) -> None:
     np.testing.assert_allclose(times, np.linspace(0, 0.1, 11), atol=1e-12)
 
 
-def test_placeholder_default_system_runs_from_its_file(tmp_path: Path) -> None:
+def test_built_in_system_runs_by_name(tmp_path: Path) -> None:
     from ccpp_cosim import systems
 
-    spec = load_system(systems.resolve(None))
+    spec = load_system(systems.resolve("lag-chain"))
     result = run_system(spec, tmp_path)
     assert result.status == "ok" and result.steps == round(spec.stop_time / spec.step)

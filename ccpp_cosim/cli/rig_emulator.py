@@ -1,6 +1,7 @@
 """``ccpp-cosim rig-emulator``: serve the rig protocol on a pty or a local TCP port.
 
-The plant is the project's own motor, linkage and propeller models (:func:`project_plant`).
+The plant is the plant of a system file (default: the default system's motor, linkage and
+propeller, as its ``[hil]`` table names them), stepped by the master in process.
 The pty's device path (or the ``socket://`` URL) is printed on the first line of stdout; pass
 it to ``ccpp-cosim run --hil PORT`` or to the proxy's ``port`` parameter.
 """
@@ -39,8 +40,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--clock", choices=("lockstep", "realtime"), default="lockstep",
                         help="lockstep: each command advances the plant by its dt (default); "
                              "realtime: the plant follows the wall clock, as a rig")
-    parser.add_argument("--plant-mode", type=int, choices=(0, 1, 2), default=1,
-                        help="motor model: 0 switching, 1 average (default), 2 first-order")
+    parser.add_argument("--system", default=None,
+                        help="system file or built-in name whose [hil] components are the plant "
+                             "(default: the default system)")
+    parser.add_argument("--plant-mode", type=int, choices=(0, 1, 2), default=None,
+                        help="override the motor model: 0 switching, 1 average, 2 first-order "
+                             "(default: as the system file says)")
     parser.add_argument("--baud", type=int, default=0,
                         help="emulate the UART wire time at this baud rate (0: off)")
     parser.add_argument("--watchdog", type=float, default=0.5,
@@ -61,8 +66,8 @@ def fault_plan(args: argparse.Namespace) -> FaultPlan:
 def run(args: argparse.Namespace) -> int:
     from ccpp_cosim.hw.plant import project_plant
     try:
-        plant = project_plant(args.plant_mode)
-    except ImportError as error:
+        plant = project_plant(args.plant_mode, args.system)
+    except ValueError as error:
         print(f"rig-emulator: {error}", file=sys.stderr)
         return 2
     try:
@@ -74,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
                            faults=fault_plan(args), baudrate=args.baud or None,
                            watchdog_s=args.watchdog)
     print(channel.device, flush=True)
-    print(f"rig emulator ({args.clock}, motor mode {args.plant_mode}) serving on "
+    print(f"rig emulator ({args.clock}, plant of {args.system or 'the default system'}) serving on "
           f"{channel.device}; Ctrl-C stops", file=sys.stderr, flush=True)
     try:
         emulator.serve(duration=args.duration)

@@ -29,6 +29,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also plot these comma-separated signals (component.variable)")
     parser.add_argument("--no-plots", action="store_true", help="write no plots")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    hil = parser.add_argument_group("hardware in the loop")
+    hil.add_argument("--hil", metavar="PORT",
+                     help="replace the system's [hil] components by the rig on PORT (a device "
+                          "path or any pyserial URL, e.g. socket://127.0.0.1:5000)")
+    hil.add_argument("--baud", type=int, default=None, help="serial baud rate of the rig link")
+    hil.add_argument("--no-pacing", action="store_true",
+                     help="do not align steps to the wall clock (for a lockstep emulator)")
 
 
 def _default_panels(signals: list[str]) -> list[list[str]]:
@@ -62,11 +69,21 @@ def run(args: argparse.Namespace) -> int:
             raise SystemFileError(None, "--step", "must be positive")
         changes["step"] = args.step
     spec = spec.with_changes(**changes) if changes else spec
+    pacer = None
+    if args.hil:
+        from ccpp_cosim.hw.pacing import WallClockPacer
+        from ccpp_cosim.master.hil import swap_in_proxy
+
+        spec = swap_in_proxy(spec, args.hil, **({"baudrate": args.baud} if args.baud else {}))
+        pacer = None if args.no_pacing else WallClockPacer(t_start=spec.start_time)
     out = args.out or Path("out") / spec.name
     simulation = Simulation(spec, mode=args.mode, fmu_dir=args.fmu_dir, algorithm=args.algorithm)
-    result = simulation.run(out, progress=not args.no_progress and sys.stderr.isatty())
+    result = simulation.run(out, progress=not args.no_progress and sys.stderr.isatty(),
+                            pacer=pacer)
     print(f"{spec.name}: {result.steps} steps to t = {result.end_time:g} s in "
           f"{result.wall_time:.2f} s wall ({result.real_time_factor:.1f}x real time)")
+    if pacer is not None:
+        print(f"pacing: {pacer.report().summary()}")
     print(f"results: {result.csv}")
     if not args.no_plots:
         figures = [(plot.title, [list(p) for p in plot.panels]) for plot in spec.plots]

@@ -8,12 +8,11 @@ closed-form stand-ins).
 
 from __future__ import annotations
 
-import importlib
-import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-from ccpp_cosim.model import Model
+if TYPE_CHECKING:
+    from ccpp_cosim.master.spec import SystemSpec
 
 
 @dataclass(frozen=True)
@@ -52,91 +51,63 @@ class RigPlant(Protocol):
         """Advance by ``dt`` [s] with ``command`` held; returns the reading at the end."""
 
 
-class ModelRigPlant:
-    """The rig as the project's plant models: motor, swash-plate linkage and propeller.
+class SystemRigPlant:
+    """The rig as the plant of a system file: the components its ``[hil]`` table names
+    (motor, swash-plate linkage, propeller in the default system), with their parameters and
+    the connections among them, stepped in process by the master (:class:`Subsystem`).
 
-    Wiring (the same as the all-simulated default system): the motor's ``theta_m`` is the linkage's
-    and propeller's ``shaft_angle``, its ``omega_m`` the propeller's ``omega``, the propeller's
-    ``torque`` the motor's ``T_load``, the linkage's (manual mode) ``blade_pitch_1..4`` the
-    propeller's (if there is one); the
-    vehicle is held (``v_axial`` = 0 m/s), as on the test rig. Each interval is split into
-    sub-steps no longer than ``max_substep`` [s].
+    So the emulator serves exactly the plant that the all-simulated run steps; the commands and
+    readings are the boundary variables of that plant, by the rig interface's names.
     """
 
-    def __init__(self, motor: Model, linkage: Model, propeller: Model | None = None,
-                 max_substep: float = 1e-3) -> None:
-        self.motor, self.linkage, self.propeller = motor, linkage, propeller
-        self.max_substep = max_substep
-        self.time = 0.0
+    def __init__(self, system: "SystemSpec") -> None:
+        from ccpp_cosim.master.subsystem import Subsystem
 
-    def _read(self) -> PlantReading:
-        return PlantReading(float(self.motor.hall_speed_rpm),
-                            tuple(float(getattr(self.linkage, f"V_pot_{j}")) for j in (1, 2, 3)))
+        if system.hil is None:
+            raise ValueError(f"{system.name}: no [hil] table naming the plant components")
+        self.subsystem = Subsystem(system, system.hil.replaces)
+        missing = ({"v_ref", "enable", "direction"} | {f"pulse_rate_{j}" for j in (1, 2, 3)}
+                   | {f"direction_{j}" for j in (1, 2, 3)}) - set(self.subsystem.inputs)
+        missing |= ({"hall_speed_rpm"} | {f"V_pot_{j}" for j in (1, 2, 3)}) - set(
+            self.subsystem.outputs)
+        if missing:
+            raise ValueError(f"{system.name}: the plant lacks rig signals {sorted(missing)}")
 
-    def _couple(self) -> None:
-        shaft = float(self.motor.theta_m)
-        self.linkage.shaft_angle = shaft
-        if self.propeller is not None:
-            self.propeller.omega = float(self.motor.omega_m)
-            self.propeller.shaft_angle = shaft
-            self.propeller.v_axial = 0.0
-            for k in (1, 2, 3, 4):
-                setattr(self.propeller, f"blade_pitch_{k}",
-                        float(getattr(self.linkage, f"blade_pitch_{k}")))
+    @staticmethod
+    def _reading(values: dict[str, float]) -> PlantReading:
+        return PlantReading(values["hall_speed_rpm"],
+                            tuple(values[f"V_pot_{j}"] for j in (1, 2, 3)))
 
     def reset(self) -> PlantReading:
-        self.time = 0.0
-        self.linkage.manual = True
-        self.motor.initialize(0.0)
-        self.linkage.initialize(0.0)
-        if self.propeller is not None:
-            self._couple()
-            self.propeller.initialize(0.0)
-            self.motor.T_load = float(self.propeller.torque)
-        self._couple()
-        return self._read()
+        return self._reading(self.subsystem.reset())
 
     def advance(self, command: PlantCommand, dt: float) -> PlantReading:
-        n = max(1, math.ceil(dt / self.max_substep - 1e-9))
-        h = dt / n
-        self.motor.v_ref, self.motor.enable, self.motor.direction = (
-            command.v_ref, command.enable, command.direction)
+        inputs = {"v_ref": command.v_ref, "enable": float(command.enable),
+                  "direction": float(command.direction)}
         for j in (1, 2, 3):
-            setattr(self.linkage, f"pulse_rate_{j}", command.pulse_rates[j - 1])
-            setattr(self.linkage, f"direction_{j}", command.directions[j - 1])
-        for _ in range(n):
-            self._couple()
-            self.linkage.step(self.time, h)
-            if self.propeller is not None:
-                self.propeller.step(self.time, h)
-                self.motor.T_load = float(self.propeller.torque)
-            self.motor.step(self.time, h)
-            self.time += h
-        self._couple()
-        return self._read()
+            inputs[f"pulse_rate_{j}"] = command.pulse_rates[j - 1]
+            inputs[f"direction_{j}"] = float(command.directions[j - 1])
+        return self._reading(self.subsystem.advance(inputs, dt))
+
+    def close(self) -> None:
+        self.subsystem.close()
 
 
-def project_plant(motor_mode: int = 1, max_substep: float | None = None) -> ModelRigPlant:
-    """The project's motor (``mode`` 0 switching, 1 average, 2 first-order), linkage and propeller.
+def project_plant(motor_mode: int | None = None, system: str | None = None) -> SystemRigPlant:
+    """The plant of a built-in system or system file (default: the default system), with the
+    motor's ``mode`` (0 switching, 1 average, 2 first-order) overridden if given."""
+    from dataclasses import replace
 
-    Raises ImportError naming the missing package if a plant model is not there yet.
-    """
-    motor_cls = _model_class("ccpp_cosim.bldc", "BldcMotor")
-    linkage_cls = _model_class("ccpp_cosim.linkage", "SwashPlateLinkage")
-    try:
-        propeller_cls = _model_class("ccpp_cosim.propeller", "Propeller")
-    except ImportError:
-        propeller_cls = None
-    motor = motor_cls(mode=motor_mode)
-    linkage = linkage_cls()
-    propeller = propeller_cls() if propeller_cls is not None else None
-    if max_substep is None:
-        max_substep = 2e-5 if motor_mode == 0 else 1e-3
-    return ModelRigPlant(motor, linkage, propeller, max_substep)
+    from ccpp_cosim import systems
+    from ccpp_cosim.master import load_system
 
-
-def _model_class(module: str, name: str) -> type[Model]:
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError) as error:
-        raise ImportError(f"rig plant needs {module}.{name}: {error}") from error
+    spec = load_system(systems.resolve(system))
+    if motor_mode is not None and spec.hil is not None:
+        components = []
+        for component in spec.components:
+            if component.name in spec.hil.replaces and "mode" in component.parameters:
+                component = replace(component, parameters={**component.parameters,
+                                                            "mode": motor_mode})
+            components.append(component)
+        spec = spec.with_changes(components=tuple(components))
+    return SystemRigPlant(spec)

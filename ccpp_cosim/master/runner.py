@@ -175,8 +175,20 @@ class Simulation:
             for component in self.components.values():
                 component.check_finite(self.buses, time)
 
-    def _initialize(self, order: list[str]) -> None:
+    @property
+    def n_steps(self) -> int:
         system = self.system
+        return int(round((system.stop_time - system.start_time) / system.step))
+
+    def initialize(self) -> None:
+        """Apply parameters and start values, then initialise along the connection graph."""
+        system = self.system
+        names = list(self.components)
+        order = gauss_seidel_order(names, system.connections)
+        specs = {spec.name: spec for spec in system.components}
+        self._stepping = [(self.components[name], specs[name].rate)
+                          for name in (order if self.algorithm == "gauss-seidel" else names)]
+        self._events = list(system.events)
         for spec in system.components:
             component = self.components[spec.name]
             component.setup(system.start_time, system.stop_time)
@@ -192,6 +204,49 @@ class Simulation:
             component.read_outputs(self.buses, system.start_time)
         self._check_finite(system.start_time)
 
+    def advance(self, k: int, n_steps: int | None = None) -> float:
+        """Take base step ``k`` (from t0 + k·h) and return the time reached; components with a
+        rate step when k is a multiple of it (their last step is cut at ``n_steps``)."""
+        system = self.system
+        h, t0 = system.step, system.start_time
+        n_steps = self.n_steps if n_steps is None else n_steps
+        buses = self.buses
+        time = t0 + k * h
+        events = self._events
+        while events and events[0].time <= time + 1e-9 * h:
+            self._apply_event(events.pop(0), time)
+        last = k + 1 == n_steps
+        if self.algorithm == "jacobi":
+            active = [(component, min(rate, n_steps - k) * h)
+                      for component, rate in self._stepping if k % rate == 0]
+            for component, _ in active:
+                component.write_inputs(buses, time)
+            for component, dt in active:
+                component.do_step(time, dt)
+            for component, rate in self._stepping:
+                if (k + 1) % rate == 0 or last:
+                    component.read_outputs(buses, time + h)
+        else:
+            for component, rate in self._stepping:
+                if k % rate == 0:
+                    component.write_inputs(buses, time)
+                    component.do_step(time, min(rate, n_steps - k) * h)
+                if (k + 1) % rate == 0 or last:
+                    component.read_outputs(buses, time + h)
+        time = t0 + (k + 1) * h
+        self._check_finite(time)
+        return time
+
+    def value(self, component: str, variable: str) -> float:
+        """The current value of an input or output on the buses."""
+        kind, index = self.slot[(component, variable)]
+        return float(self.buses[kind][index])
+
+    def set_input(self, component: str, variable: str, value: float) -> None:
+        """Set an input that no connection drives (its bus slot) before the next step."""
+        kind, index = self.slot[(component, variable)]
+        self.buses[kind][index] = value
+
     def run(self, out_dir: Path, progress: bool = True, pacer: Pacer | None = None,
             on_step: Callable[[float], None] | None = None) -> RunResult:
         """Run to the stop time, writing ``<out_dir>/<system name>.csv`` and ``run.json``."""
@@ -199,54 +254,23 @@ class Simulation:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         csv_path = out_dir / f"{system.name}.csv"
-        names = list(self.components)
-        order = gauss_seidel_order(names, system.connections)
-        specs = {spec.name: spec for spec in system.components}
-        stepping = [(self.components[name], specs[name].rate)
-                    for name in (order if self.algorithm == "gauss-seidel" else names)]
-        h, t0 = system.step, system.start_time
-        n_steps = int(round((system.stop_time - t0) / h))
-        events = list(system.events)
+        n_steps = self.n_steps
         writer = CsvResults(csv_path, self.recorded, self.recorded_units)
-        result = RunResult(system.name, self.mode, self.algorithm, csv_path, 0, t0, 0.0,
-                           self.recorded)
+        result = RunResult(system.name, self.mode, self.algorithm, csv_path, 0,
+                           system.start_time, 0.0, self.recorded)
         wall_start = _time.perf_counter()
         bar = tqdm(total=n_steps, unit="step", disable=not progress, mininterval=0.5,
                    desc=system.name, leave=False)
         chunk = max(1, n_steps // 200)
-        time = t0
+        time = system.start_time
         try:
-            self._initialize(order)
-            writer.write(t0, self._record_values())
+            self.initialize()
+            writer.write(time, self._record_values())
             if pacer is not None:
                 pacer.start()
-            buses = self.buses
-            jacobi = self.algorithm == "jacobi"
             for k in range(n_steps):
-                time = t0 + k * h
-                while events and events[0].time <= time + 1e-9 * h:
-                    self._apply_event(events.pop(0), time)
-                if jacobi:
-                    active = [(component, min(rate, n_steps - k) * h)
-                              for component, rate in stepping if k % rate == 0]
-                    for component, _ in active:
-                        component.write_inputs(buses, time)
-                    for component, dt in active:
-                        component.do_step(time, dt)
-                    for component, rate in stepping:
-                        if (k + 1) % rate == 0 or k + 1 == n_steps:
-                            component.read_outputs(buses, time + h)
-                else:
-                    for component, rate in stepping:
-                        if k % rate == 0:
-                            component.write_inputs(buses, time)
-                            component.do_step(time, min(rate, n_steps - k) * h)
-                        if (k + 1) % rate == 0 or k + 1 == n_steps:
-                            component.read_outputs(buses, time + h)
-                time = t0 + (k + 1) * h
-                self._check_finite(time)
-                result.steps = k + 1
-                result.end_time = time
+                time = self.advance(k, n_steps)
+                result.steps, result.end_time = k + 1, time
                 if (k + 1) % system.decimation == 0 or k + 1 == n_steps:
                     writer.write(time, self._record_values())
                 if on_step is not None:

@@ -69,6 +69,14 @@ class PlotSpec:
 
 
 @dataclass(frozen=True)
+class HilSpec:
+    """Which components the real rig replaces, and parameters for its proxy."""
+
+    replaces: tuple[str, ...]
+    parameters: dict[str, Scalar] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class SystemSpec:
     name: str
     components: tuple[ComponentSpec, ...]
@@ -82,6 +90,7 @@ class SystemSpec:
     decimation: int = 1
     plots: tuple[PlotSpec, ...] = ()
     description: str = ""
+    hil: HilSpec | None = None
     path: Path | None = None
 
     def component(self, name: str) -> ComponentSpec:
@@ -119,7 +128,7 @@ def _table(value: Any, path: Path | None, item: str) -> dict[str, Any]:
 
 _COMPONENT_KEYS = {"fmu", "model", "parameters", "start", "rate"}
 _SYSTEM_KEYS = {"name", "description", "step", "stop_time", "start_time", "algorithm"}
-_TOP_KEYS = {"system", "components", "connections", "events", "outputs", "plots"}
+_TOP_KEYS = {"system", "components", "connections", "events", "outputs", "plots", "hil"}
 
 
 def _component(name: str, raw: Any, path: Path | None) -> ComponentSpec:
@@ -252,6 +261,19 @@ def parse_system(data: dict[str, Any], path: Path | None = None) -> SystemSpec:
     if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
         raise SystemFileError(path, "outputs.decimation", f"{decimation!r} must be a whole number ≥ 1")
 
+    hil = None
+    if "hil" in data:
+        raw = data["hil"]
+        if not isinstance(raw, dict) or not isinstance(raw.get("replaces"), list) or not raw["replaces"]:
+            raise SystemFileError(path, "hil", "needs 'replaces', the components the rig replaces")
+        for name in raw["replaces"]:
+            if name not in names:
+                raise SystemFileError(path, "hil.replaces", f"no component {name!r}")
+        unknown = set(raw) - {"replaces", "parameters"}
+        if unknown:
+            raise SystemFileError(path, f"hil.{sorted(unknown)[0]}", "unknown key")
+        hil = HilSpec(tuple(raw["replaces"]), _table(raw.get("parameters", {}), path, "hil.parameters"))
+
     return SystemSpec(
         name=str(system.get("name", path.stem if path else "system")),
         description=str(system.get("description", "")),
@@ -265,6 +287,7 @@ def parse_system(data: dict[str, Any], path: Path | None = None) -> SystemSpec:
         outputs=tuple(signals),
         decimation=decimation,
         plots=_plots(data.get("plots", []), path),
+        hil=hil,
         path=path,
     )
 

@@ -1,0 +1,83 @@
+"""Model-description completion beyond units (which :mod:`ccpp_cosim.build` adds), and checks.
+
+What an importing tool expects and pythonfmu does not write:
+
+- an explicit unit on every Real variable: dimensionless ones get ``unit="1"`` (defined in
+  ``UnitDefinitions`` with an all-zero ``BaseUnit``), so "dimensionless" is not read as "unknown";
+  FMI 2.0 has no unit attribute on Integer and Boolean variables;
+- ``version``, ``license`` and a ``generationTool`` naming ccpp-cosim as well as PythonFMU.
+
+``description_problems`` lists what is still missing (a variable without description, a Real
+without unit, no default experiment, no documentation entry point, a claim of state handling) so
+tests can hold every FMU to it.
+"""
+
+from __future__ import annotations
+
+from xml.etree import ElementTree as ET
+
+import ccpp_cosim
+
+DIMENSIONLESS = "1"
+LICENSE = "MIT"
+
+
+def _unit_definitions(root: ET.Element) -> ET.Element:
+    definitions = root.find("UnitDefinitions")
+    if definitions is None:
+        definitions = ET.Element("UnitDefinitions")
+        anchor = root.find("CoSimulation")
+        root.insert(list(root).index(anchor) + 1 if anchor is not None else 0, definitions)
+    return definitions
+
+
+def complete_description(xml_text: bytes) -> bytes:
+    """Add the dimensionless unit and the tool attributes to a model description."""
+    root = ET.fromstring(xml_text)
+    dimensionless = [real for real in root.iter("Real")
+                     if real.get("unit") is None and real.get("declaredType") is None]
+    for real in dimensionless:
+        real.set("unit", DIMENSIONLESS)
+    if dimensionless:
+        definitions = _unit_definitions(root)
+        if not any(u.get("name") == DIMENSIONLESS for u in definitions.iter("Unit")):
+            unit = ET.Element("Unit", name=DIMENSIONLESS)
+            ET.SubElement(unit, "BaseUnit")
+            definitions.insert(0, unit)
+    tool = root.get("generationTool", "")
+    if "ccpp-cosim" not in tool:
+        ours = f"ccpp-cosim {ccpp_cosim.__version__}"
+        root.set("generationTool", f"{ours} ({tool})" if tool else ours)
+    root.set("version", ccpp_cosim.__version__)
+    root.set("license", LICENSE)
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+def description_problems(xml_text: bytes, archive_names: set[str]) -> list[str]:
+    """What an importing engineer would miss in this FMU's description; empty when complete."""
+    root = ET.fromstring(xml_text)
+    problems = []
+    units = {u.get("name") for u in root.iter("Unit")}
+    for scalar in root.iter("ScalarVariable"):
+        name = scalar.get("name")
+        if not scalar.get("description", "").strip():
+            problems.append(f"variable {name} has no description")
+        real = scalar.find("Real")
+        if real is not None:
+            unit = real.get("unit")
+            if unit is None:
+                problems.append(f"Real variable {name} has no unit")
+            elif unit not in units:
+                problems.append(f"unit {unit!r} of {name} is not in UnitDefinitions")
+    experiment = root.find("DefaultExperiment")
+    if experiment is None or None in (experiment.get("stepSize"), experiment.get("stopTime")):
+        problems.append("no DefaultExperiment with stopTime and stepSize")
+    if "documentation/index.html" not in archive_names:
+        problems.append("no documentation/index.html")
+    cosim = root.find("CoSimulation")
+    if cosim is None:
+        problems.append("no CoSimulation element")
+    elif cosim.get("canGetAndSetFMUstate") == "true" or cosim.get("canSerializeFMUstate") == "true":
+        problems.append("claims FMU state handling, which the wrappers do not provide")
+    return problems

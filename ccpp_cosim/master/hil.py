@@ -1,0 +1,59 @@
+"""Hardware in the loop: the same system with the real rig in place of its plant components.
+
+The system file's ``[hil]`` table names the components the rig replaces. The swap removes them
+with their internal connections and puts one hardware-proxy component (``fmus/hwproxy``) in
+their place; every connection that crossed between the rig and the rest of the system now ends
+on the proxy's variable of the same name (the rig interface, docs/interface.md), so the
+controller and its connections do not change. Recorded signals and plots of replaced components
+are kept where the proxy has the same variable, dropped otherwise.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ccpp_cosim.master.errors import SystemFileError
+from ccpp_cosim.master.spec import ComponentSpec, Connection, PlotSpec, SystemSpec
+from ccpp_cosim.master.subsystem import split
+
+PROXY = "rig"
+PROXY_FMU = "hwproxy"
+
+
+def swap_in_proxy(system: SystemSpec, port: str, **proxy_parameters: Any) -> SystemSpec:
+    """The system with its ``[hil]`` components replaced by a proxy talking to ``port``."""
+    if system.hil is None:
+        raise SystemFileError(system.path, "hil", "this system has no [hil] table naming the "
+                              "components the rig replaces")
+    members = system.hil.replaces
+    _, inward, outward = split(system, members)
+
+    def retarget(end: tuple[str, str]) -> tuple[str, str]:
+        return (PROXY, end[1]) if end[0] in members else end
+
+    connections = [c for c in system.connections
+                   if not (c.source[0] in members or c.target[0] in members)]
+    connections += [Connection(retarget(c.source), retarget(c.target)) for c in inward + outward]
+    proxy_names = {c.target[1] for c in inward} | {c.source[1] for c in outward}
+
+    def kept(signal: str) -> str | None:
+        component, _, variable = signal.partition(".")
+        if component not in members:
+            return signal
+        return f"{PROXY}.{variable}" if variable in proxy_names else None
+
+    outputs = tuple(s for s in (kept(s) for s in system.outputs) if s is not None)
+    plots = []
+    for plot in system.plots:
+        panels = tuple(p for p in (tuple(s for s in (kept(s) for s in panel) if s)
+                                   for panel in plot.panels) if p)
+        if panels:
+            plots.append(PlotSpec(plot.title, panels))
+    proxy = ComponentSpec(PROXY, fmu=PROXY_FMU,
+                          parameters={**system.hil.parameters, **proxy_parameters, "port": port})
+    return system.with_changes(
+        name=f"{system.name}-hil",
+        components=tuple(c for c in system.components if c.name not in members) + (proxy,),
+        connections=tuple(connections),
+        events=tuple(e for e in system.events if e.target[0] not in members),
+        outputs=outputs, plots=tuple(plots))

@@ -1,0 +1,86 @@
+"""The default system with the rig in the loop: the controller FMU drives the rig emulator over a
+real pseudo-terminal through the hardware-proxy FMU, with no change to the controller."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from ccpp_cosim import systems
+from ccpp_cosim.master import Simulation, SimulationError, load_system, read_results
+from ccpp_cosim.master.hil import swap_in_proxy
+
+from test_hw_proxy import start_cli_emulator, stop_cli_emulator
+
+STOP = 1.4  # s: spin-up, then the pitch command at 1.0 s
+HALL_RPM_LSB = 0.01  # the protocol's resolution of the Hall speed [rpm]
+V_POT_LSB = 1e-3  # and of the potentiometer voltages [V]
+WATCHDOG_S = 0.5  # the emulator's default watchdog [s]
+
+
+@pytest.fixture(scope="module")
+def default_system():
+    return load_system(systems.resolve(None)).with_changes(stop_time=STOP)
+
+
+@pytest.fixture(scope="module")
+def simulated(default_system, tmp_path_factory):
+    out = tmp_path_factory.mktemp("sim")
+    result = Simulation(default_system, mode="in-process").run(out, progress=False)
+    return read_results(result.csv)[0]
+
+
+def test_swap_keeps_the_controller_and_its_connections(default_system) -> None:
+    swapped = swap_in_proxy(default_system, "/dev/null")
+    assert [c.name for c in swapped.components] == ["controller", "rig"]
+    assert swapped.component("controller") == default_system.component("controller")
+    crossing = {(c.source, c.target) for c in default_system.connections
+                if (c.source[0] == "controller") != (c.target[0] == "controller")}
+    expected = {tuple((end[0] if end[0] == "controller" else "rig", end[1]) for end in pair)
+                for pair in crossing}
+    assert {(c.source, c.target) for c in swapped.connections} == expected
+
+
+def test_hil_run_equals_the_simulated_run_within_the_link_resolution(default_system, simulated,
+                                                                     tmp_path) -> None:
+    process, device = start_cli_emulator()
+    try:
+        spec = swap_in_proxy(default_system, device, timeout=1.0)
+        result = Simulation(spec, mode="fmu").run(tmp_path, progress=False)
+    finally:
+        err = stop_cli_emulator(process)
+    assert result.status == "ok" and "outputs safe" in err
+    hil = read_results(result.csv)[0]
+    np.testing.assert_allclose(hil["time"], simulated["time"], atol=1e-12)
+    # The controller sees the rig's readings rounded to the wire's resolution; the loop keeps
+    # the difference to the order of that rounding.
+    speed_error = np.abs(hil["rig.hall_speed_rpm"] - simulated["bldc.hall_speed_rpm"])
+    assert speed_error.max() < 0.5, speed_error.max()
+    for j in (1, 2, 3):
+        pot_error = np.abs(hil[f"rig.V_pot_{j}"] - simulated[f"linkage.V_pot_{j}"])
+        # one actuator pulse is 1.3 mV of potentiometer voltage; allow one pulse and the rounding
+        assert pot_error.max() < 1.4e-3 + V_POT_LSB, (j, pot_error.max())
+    moved = np.abs(simulated["linkage.V_pot_2"][-1] - simulated["linkage.V_pot_2"][0])
+    assert moved > 0.5 and simulated["bldc.hall_speed_rpm"][-1] > 400  # the run did something
+
+
+def test_link_loss_ends_the_run_with_every_step_before_it_on_disk(default_system,
+                                                                  tmp_path) -> None:
+    process, device = start_cli_emulator("--vanish-after", "300")
+    try:
+        spec = swap_in_proxy(default_system, device, timeout=0.05,
+                             max_link_errors=3).with_changes(decimation=1)
+        with pytest.raises(SimulationError) as caught:
+            Simulation(spec, mode="fmu").run(tmp_path, progress=False)
+        time.sleep(2 * WATCHDOG_S)  # the host is gone: only the rig's watchdog can make it safe
+    finally:
+        err = stop_cli_emulator(process)
+    assert caught.value.component == "rig"
+    rows = read_results(tmp_path / f"{spec.name}.csv")[0]
+    steps = np.round(rows["time"] / spec.step)
+    np.testing.assert_array_equal(steps, np.arange(len(steps)))  # no step missing before the loss
+    assert caught.value.time == pytest.approx(rows["time"][-1])
+    assert 250 * spec.step < rows["time"][-1] < 320 * spec.step
+    assert "outputs safe" in err
