@@ -229,3 +229,17 @@ def test_blade_pitch_eq_1_over_the_revolution():
         p = blade_pitches(coll, c1, c2, shaft)
         assert np.mean(p) == pytest.approx(coll)           # cyclic parts cancel over 4 blades
         assert p[0] == pytest.approx(coll + c1 * math.cos(shaft))
+
+
+def test_pulse_count_does_not_depend_on_last_bit_step_differences() -> None:
+    """Hosts step with t_k - t_(k-1) (fmpy, libcosim) or with a fixed dt (ecos): the step sizes
+    differ in the last bit, the pulses must not."""
+    from ccpp_cosim.linkage.actuator import StepperActuator
+
+    times = np.arange(0, 1001) * 1e-3
+    by_difference = StepperActuator(0, -10_000, 10_000, 3200.0)
+    by_fixed_step = StepperActuator(0, -10_000, 10_000, 3200.0)
+    for k in range(1000):
+        by_difference.drive(2000.0, 1, times[k + 1] - times[k])
+        by_fixed_step.drive(2000.0, 1, 1e-3)
+        assert by_difference.position == by_fixed_step.position == 2 * (k + 1)

@@ -22,6 +22,9 @@ def pulses_from_inches(displacement_in: float) -> int:
     return int(round(displacement_in * PULSES_PER_INCH))
 
 
+_PULSE_TOLERANCE = 1e-9  # [pulse]
+
+
 @dataclass
 class StepperActuator:
     """One actuator. Position [pulse] from the neutral position; limits [pulse]; rates [pulse/s]."""
@@ -39,8 +42,10 @@ class StepperActuator:
     def _advance(self, pulses: float, direction: int) -> bool:
         """Move by ``pulses`` (≥ 0, may be fractional) in ``direction``; True if a limit stopped it."""
         self._fraction += pulses
-        whole = math.floor(self._fraction)
-        self._fraction -= whole
+        # A pulse due within rounding of the step time counts now: hosts that compute the step
+        # as t_k - t_(k-1) or as a fixed dt differ in the last bit, and must get the same pulses.
+        whole = math.floor(self._fraction + _PULSE_TOLERANCE)
+        self._fraction = max(self._fraction - whole, 0.0)
         target = self.position + direction * whole
         clamped = min(max(target, self.min_position), self.max_position)
         if clamped != target:
