@@ -78,3 +78,27 @@ class Gain(Model):
     def step(self, t: float, dt: float) -> None:
         self.require_finite_inputs()
         self.y = self.k * self.u
+
+
+class TorqueSum(Model):
+    """Sum of two torques, T_sum = T_1 + T_2 (direct feedthrough, evaluated at the end of the step).
+
+    The load-torque disturbance of a scenario: the propeller's torque on ``T_1``, a disturbance
+    set by events on ``T_2``, the sum to the motor's load input.
+
+    Inputs: ``T_1`` [N.m], ``T_2`` [N.m]. Outputs: ``T_sum`` [N.m].
+    """
+
+    variables = (
+        real("T_1", "input", 0.0, "N.m", "first torque"),
+        real("T_2", "input", 0.0, "N.m", "second torque (e.g. a load disturbance)"),
+        real("T_sum", "output", 0.0, "N.m", "sum of the two torques"),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        self.require_finite_inputs()
+        self.T_sum = self.T_1 + self.T_2
+
+    def step(self, t: float, dt: float) -> None:
+        self.require_finite_inputs()
+        self.T_sum = self.T_1 + self.T_2

@@ -92,8 +92,48 @@ class ModelSlave(Fmi2Slave):
         self.default_experiment = DefaultExperiment(
             start_time=0.0, stop_time=cls.default_stop_time, step_size=cls.default_step)
         self._start_time = 0.0
+        self._names: dict[str, dict[int, str]] = {kind: {} for kind in _FMI_CLASSES}
         for var in cls.variables:
-            self.register_variable(_fmi_variable(var, self.model))
+            fmi_var = _fmi_variable(var, self.model)
+            self.register_variable(fmi_var)
+            self._names[var.type][fmi_var.value_reference] = var.name
+
+    # Batched get/set straight on the model's attributes: pythonfmu's generic versions go through
+    # a getter closure and a type check per value, which dominates a step of a cheap model.
+
+    def _lookup(self, kind: str, vrs: list[int]) -> list[str]:
+        names = self._names[kind]
+        try:
+            return [names[vr] for vr in vrs]
+        except KeyError as missing:
+            raise TypeError(f"variable with valueReference={missing} is not of type {kind}") from None
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        model = self.model
+        return [float(getattr(model, name)) for name in self._lookup("Real", vrs)]
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        model = self.model
+        return [int(getattr(model, name)) for name in self._lookup("Integer", vrs)]
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        model = self.model
+        return [bool(getattr(model, name)) for name in self._lookup("Boolean", vrs)]
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        model = self.model
+        for name, value in zip(self._lookup("Real", vrs), values):
+            setattr(model, name, value)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        model = self.model
+        for name, value in zip(self._lookup("Integer", vrs), values):
+            setattr(model, name, value)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        model = self.model
+        for name, value in zip(self._lookup("Boolean", vrs), values):
+            setattr(model, name, bool(value))
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:

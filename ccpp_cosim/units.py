@@ -76,6 +76,10 @@ UNITS: dict[str, BaseUnit] = {
     "N.s2": _u(kg=1, m=1),
     "m/N": _u(kg=-1, s=2),
     "rpm/s": _u(2 * math.pi / 60, rad=1, s=-2),
+    "N/m": _u(kg=1, s=-2),
+    "N/(m.s)": _u(kg=1, s=-3),
+    "N.s/m": _u(kg=1, s=-1),
+    "m.s": _u(m=1, s=1),
 }
 
 

@@ -14,6 +14,21 @@ TESTS = Path(__file__).resolve().parent
 LAG_WRAPPER = TESTS / "fmus" / "lag" / "ccpp_test_lag_fmu.py"
 
 
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    session.config._ccpp_exitstatus = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """End the test process without pythonfmu's exit-time finaliser, which can corrupt the heap
+    after all tests have run (ccpp_cosim.master.components.exit_process says why)."""
+    from ccpp_cosim.master.components import exit_process
+
+    status = getattr(config, "_ccpp_exitstatus", None)
+    if status is not None:
+        exit_process(status)
+
+
 @pytest.fixture(scope="session")
 def native_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The native C test FMU, compiled with gcc and packed as an .fmu."""

@@ -63,5 +63,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_ERROR
 
 
+def console_main() -> None:
+    """The ``ccpp-cosim`` entry point: :func:`main`, then an exit that skips the native exit
+    handlers of loaded FMU libraries (see ccpp_cosim.master.components.exit_process)."""
+    from ccpp_cosim.master.components import exit_process
+
+    exit_process(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()

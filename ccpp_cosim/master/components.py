@@ -9,7 +9,9 @@ batched set per type, one doStep and one batched get per type.
 from __future__ import annotations
 
 import ctypes
+import os
 import shutil
+import sys
 import tempfile
 from abc import ABC, abstractmethod
 from collections import deque
@@ -168,6 +170,61 @@ class ModelComponent(Component):
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
+# fmpy's native logger proxy (it formats printf-style messages) keeps ONE logger in a C global, so
+# every FMU in the process shares one callbacks struct, created once and never freed (not even at
+# interpreter shutdown: FMU libraries may still log from their exit handlers, after Python has
+# cleared the modules); the logger hands each message to the log of the component with that
+# instance name.
+_LOG_SINKS: dict[str, deque[str]] = {}
+_CALLBACKS: Any = None
+
+
+def exit_process(code: int) -> None:
+    """End the process now, skipping native exit handlers, once FMU libraries were loaded.
+
+    pythonfmu 0.7.0's shared library runs a finaliser at process exit (``finalizePythonInterpreter``,
+    from ``_dl_fini``) that reads memory its own static destructors have already freed (valgrind
+    shows it); now and then this corrupts the heap and the process aborts after its work is done
+    ("corrupted double-linked list", exit 134). Everything the run wrote is closed and flushed
+    before this is called; nothing else is left to do at exit.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if _NATIVE_LIBRARIES_LOADED:
+        os._exit(code)
+    raise SystemExit(code)
+
+
+_NATIVE_LIBRARIES_LOADED = False
+
+
+def _log_message(env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+    sink = _LOG_SINKS.get(instance.decode("utf-8", "replace") if instance else "")
+    if sink is not None:
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        sink.append(f"[{label}] {message.decode('utf-8', 'replace') if message else ''}")
+
+
+def _shared_callbacks() -> Any:
+    global _CALLBACKS
+    if _CALLBACKS is None:
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy.logging import addLoggerProxy
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(_log_message)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(callbacks))
+        incref = ctypes.pythonapi.Py_IncRef
+        incref.argtypes = [ctypes.py_object]
+        for immortal in (callbacks, callbacks.logger, _log_message, _LOG_SINKS):
+            incref(immortal)
+        _CALLBACKS = callbacks
+    return _CALLBACKS
+
 
 class FmuComponent(Component):
     """An FMI 2.0 co-simulation FMU (Python-made or native) driven through fmpy's raw calls."""
@@ -193,6 +250,8 @@ class FmuComponent(Component):
             kind = "Integer" if v.type == "Enumeration" else v.type
             self.variables[v.name] = VarInfo(v.name, kind, v.causality, unit, v.valueReference,
                                              v.variability, v.start)
+        global _NATIVE_LIBRARIES_LOADED
+        _NATIVE_LIBRARIES_LOADED = True
         self._tmp = Path(tempfile.mkdtemp(prefix=f"ccpp_{name}_"))
         self.log: deque[str] = deque(maxlen=40)
         self._logging_on = logging_on
@@ -203,9 +262,9 @@ class FmuComponent(Component):
         self._instantiated = False
         self._library_loaded = True
         self._worst_status = 0
-        self._callbacks = self._make_callbacks()
+        _LOG_SINKS[name] = self.log
         try:
-            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+            self.fmu.instantiate(callbacks=_shared_callbacks(), loggingOn=logging_on)
         except Exception as error:
             self.close()
             raise SimulationError(name, 0.0, f"instantiation failed: {error}{self._log_tail()}") from None
@@ -213,25 +272,6 @@ class FmuComponent(Component):
         self._raw = self.fmu._functions
         self._component = self.fmu.component
         self._time = 0.0
-
-    def _make_callbacks(self) -> Any:
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy import calloc, free
-
-        def logger(env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
-            text = message.decode("utf-8", "replace") if message else ""
-            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-            self.log.append(f"[{label}] {text}")
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        from fmpy.logging import addLoggerProxy  # formats printf-style messages natively
-
-        addLoggerProxy(ctypes.byref(callbacks))
-        return callbacks
 
     def _log_tail(self) -> str:
         lines = [line for line in self.log if not line.startswith("[OK]")]
@@ -338,4 +378,6 @@ class FmuComponent(Component):
                 self.fmu.freeLibrary()
             except Exception:
                 pass
+        if _LOG_SINKS.get(self.name) is self.log:
+            del _LOG_SINKS[self.name]
         shutil.rmtree(self._tmp, ignore_errors=True)

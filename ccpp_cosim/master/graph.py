@@ -9,7 +9,8 @@ from ccpp_cosim.master.spec import Connection, Event
 
 
 def check_connections(components: Mapping[str, Component], connections: Sequence[Connection],
-                      events: Sequence[Event] = (), outputs: Sequence[str] = ()) -> list[str]:
+                      events: Sequence[Event] = (), outputs: Sequence[str] = (),
+                      plotted: Sequence[str] = ()) -> list[str]:
     """Every problem with the connections, events and recorded signals, one sentence each."""
     problems: list[str] = []
     driven: dict[tuple[str, str], Connection] = {}
@@ -62,6 +63,16 @@ def check_connections(components: Mapping[str, Component], connections: Sequence
         elif var.causality not in ("output", "input") or var.type not in ("Real", "Integer",
                                                                             "Boolean"):
             problems.append(f"outputs: {signal} is not a recordable input or output")
+    recorded = set(outputs)
+    for signal in plotted:
+        component, _, name = signal.partition(".")
+        if recorded:
+            if signal not in recorded:
+                problems.append(f"plots: {signal} is not among the recorded outputs.signals")
+            continue
+        var = components[component].variables.get(name) if component in components else None
+        if var is None or var.causality != "output":
+            problems.append(f"plots: {signal} is not an output of the system")
     return problems
 
 

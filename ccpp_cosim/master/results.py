@@ -22,34 +22,47 @@ def split_label(label: str) -> tuple[str, str | None]:
 
 
 class CsvResults:
-    """Writes ``time`` and the recorded signals; at most ``flush_interval`` s of rows unflushed,
-    and everything flushed when a run stops for any reason."""
+    """Writes ``time`` and the recorded signals. Rows are kept in memory for at most
+    ``flush_interval`` s (or ``buffer_rows`` rows) and then written in one go; everything is
+    written when a run stops for any reason (:meth:`close`)."""
 
     def __init__(self, path: Path, names: Sequence[str], units: Sequence[str | None],
-                 flush_interval: float = 0.25) -> None:
+                 flush_interval: float = 0.25, buffer_rows: int = 2000) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = self.path.open("w", encoding="utf-8", newline="")
         header = [column_label("time", "s")] + [column_label(n, u) for n, u in zip(names, units)]
         self._file.write(",".join(header) + "\n")
+        self._file.flush()
         self._flush_interval = flush_interval
+        self._buffer = np.empty((buffer_rows, len(names) + 1))
+        self._pending = 0
         self._last_flush = _time.monotonic()
         self.rows = 0
 
-    def write(self, time: float, values: Sequence[float]) -> None:
-        self._file.write(repr(time) + "," + ",".join(map(repr, values)) + "\n")
+    def write(self, time: float, values: Sequence[float] | np.ndarray) -> None:
+        row = self._buffer[self._pending]
+        row[0] = time
+        row[1:] = values
+        self._pending += 1
         self.rows += 1
-        now = _time.monotonic()
-        if now - self._last_flush > self._flush_interval:
-            self._file.flush()
-            self._last_flush = now
+        if self._pending == len(self._buffer) or (
+                self.rows % 64 == 0 and _time.monotonic() - self._last_flush > self._flush_interval):
+            self.flush()
 
     def flush(self) -> None:
-        if not self._file.closed:
-            self._file.flush()
+        if self._file.closed:
+            return
+        if self._pending:
+            lines = (",".join(map(repr, row)) for row in self._buffer[:self._pending].tolist())
+            self._file.write("\n".join(lines) + "\n")
+            self._pending = 0
+        self._file.flush()
+        self._last_flush = _time.monotonic()
 
     def close(self) -> None:
         if not self._file.closed:
+            self.flush()
             self._file.close()
 
 

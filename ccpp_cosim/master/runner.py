@@ -83,8 +83,9 @@ class Simulation:
             for spec in system.components:
                 given = (components or {}).get(spec.name)
                 self.components[spec.name] = given or make_component(spec, system, mode, fmu_dir)
+            plotted = [signal for plot in system.plots for panel in plot.panels for signal in panel]
             problems = check_connections(self.components, system.connections, system.events,
-                                         system.outputs)
+                                         system.outputs, plotted)
             if problems:
                 raise ConnectionCheckError(problems)
             self._layout()
@@ -123,6 +124,7 @@ class Simulation:
                     allocate(key, var, float(value) if var.type == "Real" else int(value))
         self.buses = {kind: np.array(initial[kind], dtype=NUMPY_TYPES[kind])
                       for kind in BUS_TYPES}
+        self._zeros = np.zeros_like(self.buses["Real"])
         for name, component in self.components.items():
             inputs = {kind: [] for kind in BUS_TYPES}
             outputs = {kind: [] for kind in BUS_TYPES}
@@ -154,12 +156,12 @@ class Simulation:
         self._rec_perm = np.array([offset[kind] + k for kind, k in positions], dtype=np.intp)
         self._record_real_only = all(kind == "Real" for kind, _ in positions)
 
-    def _record_values(self) -> list[float]:
+    def _record_values(self) -> np.ndarray:
         if self._record_real_only:
-            return self.buses["Real"][self._rec_index["Real"]].tolist()
+            return self.buses["Real"][self._rec_index["Real"]]
         row = np.concatenate([self.buses[kind][self._rec_index[kind]].astype(np.float64)
                               for kind in BUS_TYPES])
-        return row[self._rec_perm].tolist()
+        return row[self._rec_perm]
 
     def _apply_event(self, event: Event, time: float) -> None:
         component, variable = event.target
@@ -171,7 +173,10 @@ class Simulation:
             self.components[component].set_values({variable: event.value})
 
     def _check_finite(self, time: float) -> None:
-        if not np.isfinite(self.buses["Real"]).all():
+        # bus · 0 is 0 unless a value is NaN or infinite (inf · 0 is NaN): one cheap dot product
+        # per step; the components are searched only when it fails.
+        real = self.buses["Real"]
+        if real.size and real.dot(self._zeros) != 0.0:
             for component in self.components.values():
                 component.check_finite(self.buses, time)
 

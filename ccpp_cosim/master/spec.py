@@ -295,6 +295,10 @@ def parse_system(data: dict[str, Any], path: Path | None = None) -> SystemSpec:
 def load_system(path: Path | str) -> SystemSpec:
     """Read and validate a system file (``.toml`` or ``.json``)."""
     path = Path(path)
+    if path.suffix in (".ssp", ".ssd"):  # SSP 1.0 archive or system structure description
+        from ccpp_cosim.master.ssp import load_ssp
+
+        return load_ssp(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as error:

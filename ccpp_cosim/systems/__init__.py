@@ -8,7 +8,7 @@ from ccpp_cosim.master.errors import SystemFileError
 
 SYSTEMS_DIR = Path(__file__).resolve().parent
 #: What ``ccpp-cosim run`` runs with no system named.
-DEFAULT_SYSTEM = "lag-chain"
+DEFAULT_SYSTEM = "ccpp"
 
 
 def available() -> dict[str, Path]:
@@ -28,11 +28,12 @@ def resolve(name_or_path: str | None) -> Path:
     """A system file from a path, or a built-in system's name; None gives the default."""
     name = name_or_path or DEFAULT_SYSTEM
     candidate = Path(name)
-    if candidate.suffix in (".toml", ".json") or candidate.exists():
-        if not candidate.is_file():
-            raise SystemFileError(candidate, "file", "no such file")
-        return candidate
     systems = available()
+    if candidate.suffix or candidate.is_file() or name not in systems:
+        if candidate.is_file():
+            return candidate
+        if candidate.suffix:
+            raise SystemFileError(candidate, "file", "no such file")
     if name not in systems:
         raise SystemFileError(None, name, f"no such system file or built-in system "
                               f"(built-in: {', '.join(systems)})")

@@ -39,14 +39,14 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (type != fmi2CoSimulation) return NULL;
     Instance *inst = calloc(1, sizeof(Instance));
     inst->cb = cb;
-    inst->name = name;
+    inst->name = strdup(name);
     inst->gain = 2.0;
     inst->fail_time = 1e300;
     inst->fail_status = 3;
     strcpy(inst->label, "native");
     return inst;
 }
-void fmi2FreeInstance(fmi2Component c) { free(c); }
+void fmi2FreeInstance(fmi2Component c) { free((void *)((Instance *)c)->name); free(c); }
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real t0, fmi2Boolean stopDef, fmi2Real stop) { return fmi2OK; }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return fmi2OK; }
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {

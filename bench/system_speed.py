@@ -1,0 +1,103 @@
+"""Speed of the whole CCPP: the default system run several ways in one process.
+
+The default system is ccpp_cosim/systems/ccpp.toml:
+
+(a) FMUs through fmpy, switching motor (BLDC mode 0);
+(b) FMUs through fmpy, average-value motor (BLDC mode 1);
+(c) the same models in process, switching motor;
+(d) in process, average-value motor (for reference).
+
+Each run simulates ``--stop-time`` (10 s) of the default system (spin-up to 450 rpm, pitch step at
+1 s). Printed: wall time, real-time factor (simulated / wall), and where the wall time goes —
+the components' doStep, the master's exchange of inputs and outputs (FMI set/get or attribute
+access) and the rest of the master (stepping loop, events, finite checks, CSV). Targets of
+issue 7: (a) >= 5x, (b) >= 20x, (c) >= 2x (a). A warm-up run first builds the FMUs (cached in
+the temp dir) and fills the compiled-kernel caches, so no run pays for them.
+
+Usage: python bench/system_speed.py [--stop-time 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from collections import defaultdict
+from dataclasses import replace
+from pathlib import Path
+
+from ccpp_cosim import systems
+from ccpp_cosim.master import Simulation, load_system
+from ccpp_cosim.master.spec import SystemSpec
+
+RUNS = (("a", "fmu", 0, "FMUs (fmpy), switching motor"),
+        ("b", "fmu", 1, "FMUs (fmpy), average-value motor"),
+        ("c", "in-process", 0, "in process, switching motor"),
+        ("d", "in-process", 1, "in process, average-value motor"))
+
+
+def default_system(stop_time: float, motor_mode: int) -> SystemSpec:
+    spec = load_system(systems.available()[systems.DEFAULT_SYSTEM])
+    components = tuple(replace(c, parameters={**c.parameters, "mode": motor_mode})
+                       if c.name == "bldc" else c for c in spec.components)
+    return spec.with_changes(stop_time=stop_time, components=components)
+
+
+def _timed(method, bucket: dict[str, float], key: str):
+    def wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return method(*args, **kwargs)
+        finally:
+            bucket[key] += time.perf_counter() - start
+    return wrapper
+
+
+def timed_run(spec: SystemSpec, mode: str, out: Path) -> dict[str, float]:
+    """Run once; wall time of the stepping, and the time inside the components, by kind."""
+    simulation = Simulation(spec, mode=mode)
+    spent: dict[str, float] = defaultdict(float)
+    for name, component in simulation.components.items():
+        component.do_step = _timed(component.do_step, spent, f"step:{name}")
+        component.write_inputs = _timed(component.write_inputs, spent, "exchange")
+        component.read_outputs = _timed(component.read_outputs, spent, "exchange")
+        component.exit_initialization = _timed(component.exit_initialization, spent, "init")
+    result = simulation.run(out, progress=False)
+    spent["wall"] = result.wall_time - spent.pop("init", 0.0)
+    spent["simulated"] = result.end_time - spec.start_time
+    return dict(spent)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--stop-time", type=float, default=10.0, help="simulated time [s]")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="ccpp_system_speed_") as tmp:
+        out = Path(tmp)
+        for _, mode, motor, _ in RUNS[:2]:  # warm-up: FMU builds, numba caches
+            timed_run(default_system(0.05, motor), mode, out / "warm")
+        results = {}
+        for key, mode, motor, label in RUNS:
+            results[key] = timed_run(default_system(args.stop_time, motor), mode, out / key)
+            r = results[key]
+            steps = sum(v for k, v in r.items() if k.startswith("step:"))
+            master = r["wall"] - steps - r["exchange"]
+            per_component = ", ".join(f"{k[5:]} {v / r['wall']:.0%}" for k, v in sorted(r.items())
+                                      if k.startswith("step:"))
+            print(f"({key}) {label:34s} wall {r['wall']:7.2f} s for {r['simulated']:g} s: "
+                  f"{r['simulated'] / r['wall']:6.2f}x real time")
+            print(f"    doStep {steps / r['wall']:.0%} ({per_component}); exchange "
+                  f"{r['exchange'] / r['wall']:.0%}; master's own loop {master / r['wall']:.0%}; "
+                  f"master total (exchange + loop) {(master + r['exchange']) / r['wall']:.0%}")
+    rtf = {k: r["simulated"] / r["wall"] for k, r in results.items()}
+    print()
+    print(f"(a) FMU, switching:        {rtf['a']:6.2f}x real time   (target >= 5x)")
+    print(f"(b) FMU, average-value:    {rtf['b']:6.2f}x real time   (target >= 20x)")
+    print(f"(c) in process, switching: {rtf['c']:6.2f}x real time = {rtf['c'] / rtf['a']:.2f} x (a)"
+          f"   (target >= 2x (a))")
+    print(f"(d) in process, average:   {rtf['d']:6.2f}x real time = "
+          f"{rtf['d'] / rtf['b']:.2f} x (b)")
+
+
+if __name__ == "__main__":
+    main()
