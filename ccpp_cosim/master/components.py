@@ -170,13 +170,14 @@ class ModelComponent(Component):
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
-# fmpy's native logger proxy (it formats printf-style messages) keeps ONE logger in a C global, so
-# every FMU in the process shares one callbacks struct, created once and never freed (not even at
-# interpreter shutdown: FMU libraries may still log from their exit handlers, after Python has
-# cleared the modules); the logger hands each message to the log of the component with that
-# instance name.
+# fmpy's native logger proxy (it formats printf-style messages) keeps ONE logger in a C global that
+# every addLoggerProxy() call overwrites (fmpy's simulate_fmu points it at a closure that dies when
+# it returns). So every FMU here shares one callbacks struct whose logger is immortal (never
+# freed, not even at interpreter shutdown), and the proxy is pointed back at it before each FMU
+# is instantiated; the logger hands each message to the log of the component with that name.
 _LOG_SINKS: dict[str, deque[str]] = {}
 _CALLBACKS: Any = None
+_ISSUED_CALLBACKS: list[Any] = []
 
 
 def exit_process(code: int) -> None:
@@ -207,23 +208,26 @@ def _log_message(env: Any, instance: bytes, status: int, category: bytes, messag
 
 def _shared_callbacks() -> Any:
     global _CALLBACKS
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
     if _CALLBACKS is None:
         from fmpy import calloc, free
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy.logging import addLoggerProxy
 
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(_log_message)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(ctypes.byref(callbacks))
+        logger = fmi2CallbackLoggerTYPE(_log_message)
         incref = ctypes.pythonapi.Py_IncRef
         incref.argtypes = [ctypes.py_object]
-        for immortal in (callbacks, callbacks.logger, _log_message, _LOG_SINKS):
+        for immortal in (logger, _log_message, _LOG_SINKS):
             incref(immortal)
-        _CALLBACKS = callbacks
-    return _CALLBACKS
+        _CALLBACKS = (logger, fmi2CallbackAllocateMemoryTYPE(calloc),
+                      fmi2CallbackFreeMemoryTYPE(free))
+        incref(_CALLBACKS)
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger, callbacks.allocateMemory, callbacks.freeMemory = _CALLBACKS
+    addLoggerProxy(ctypes.byref(callbacks))  # replaces callbacks.logger by the proxy, which calls ours
+    _ISSUED_CALLBACKS.append(callbacks)  # an FMU left without fmi2FreeInstance may still use it
+    return callbacks
 
 
 class FmuComponent(Component):
