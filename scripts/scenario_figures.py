@@ -1,9 +1,8 @@
 """Run every built-in scenario and write the figures and numbers quoted in docs/scenarios.md.
 
 For each scenario (ccpp_cosim/systems/*.toml except the lag-chain placeholder): the figures of
-its [[plots]] (as ``ccpp-cosim run --scenario NAME`` draws them) into docs/figures/, plus two
-that need more than time series: the polar plot of the side force of thrust-vector
-(:func:`polar_side_force`) and the thesis-thrust-table sweep against the thesis's measured
+its [[plots]] (as ``ccpp-cosim run --scenario NAME`` draws them, polar plots and time windows
+included) into docs/figures/, plus the thesis-thrust-table sweep against the thesis's measured
 Table 3.5 (:func:`thrust_table_comparison`). The key numbers go to
 docs/figures/scenario-numbers.md.
 
@@ -24,7 +23,7 @@ import numpy as np  # noqa: E402
 
 from ccpp_cosim import systems  # noqa: E402
 from ccpp_cosim.master import Simulation, load_system, read_results  # noqa: E402
-from ccpp_cosim.master.plot import plot_signals  # noqa: E402
+from ccpp_cosim.master.plot import plot_spec  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGURES = ROOT / "docs" / "figures"
@@ -44,51 +43,6 @@ TABLE_35 = np.array([
     [0.06131, 0.18865, 0.31196, 0.71809, 0.71868],
     [0.07573, 0.23309, 0.39642, 0.93411, 0.93440],
 ])
-
-
-def polar_side_force(csv: Path, out_png: Path, demand: tuple[str, str] = (
-        "controller.force_y_cmd", "controller.force_z_cmd"), produced: tuple[str, str] = (
-        "propeller.force_y_mean", "propeller.force_z_mean"), title: str = "") -> Path:
-    """Polar plot of a side force (F_y, F_z) [N]: the demanded vector and the produced one,
-    magnitude against direction atan2(F_z, F_y)."""
-    columns, _ = read_results(csv)
-    fig = plt.figure(figsize=(5.5, 5.5))
-    ax = fig.add_subplot(projection="polar")
-    for (fy, fz), style, label in ((produced, "-", "produced (revolution mean)"),
-                                   (demand, "o", "demanded")):
-        y, z = columns[fy], columns[fz]
-        keep = np.hypot(y, z) > 1e-9
-        ax.plot(np.arctan2(z[keep], y[keep]), np.hypot(y, z)[keep], style, label=label,
-                markersize=5, linewidth=1.2)
-    ax.set_title(title or "side force F_y + i F_z [N]")
-    ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.12), fontsize="small")
-    fig.tight_layout()
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=110)
-    plt.close(fig)
-    return out_png
-
-
-def zoom(csv: Path, panels: list[list[str]], start: float, stop: float, out_png: Path,
-         title: str) -> Path:
-    """Signals over a short window [start, stop] s, e.g. a few commutation periods."""
-    columns, units = read_results(csv)
-    t = columns["time"]
-    w = (t >= start) & (t <= stop)
-    fig, axes = plt.subplots(len(panels), 1, sharex=True, squeeze=False,
-                             figsize=(8, 2.2 + 1.8 * len(panels)))
-    for ax, panel in zip(axes[:, 0], panels):
-        for signal in panel:
-            ax.plot(t[w], columns[signal][w], label=signal)
-        ax.set_ylabel(", ".join(sorted({units[s] or "1" for s in panel})))
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize="small")
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(out_png, dpi=110)
-    plt.close(fig)
-    return out_png
 
 
 def hold_ends(columns: dict[str, np.ndarray], spec, signal: str) -> np.ndarray:
@@ -208,22 +162,10 @@ def main() -> None:
             result = Simulation(spec, mode=args.mode).run(Path(tmp) / name, progress=False)
             print(f"{name}: {result.end_time:g} s in {result.wall_time:.1f} s wall")
             for k, plot in enumerate(spec.plots, start=1):
-                png = plot_signals(result.csv, [list(p) for p in plot.panels],
-                                   FIGURES / f"{name}-{k}.png", plot.title)
+                png = plot_spec(result.csv, plot, FIGURES / f"{name}-{k}.png")
                 print(f"  {png.relative_to(ROOT)}")
             columns, _ = read_results(result.csv)
             report += [f"## {name}", ""] + numbers(name, columns, spec)
-            if name == "rpm-step":
-                png = zoom(result.csv, [["bldc.i_a", "bldc.i_b", "bldc.i_c"],
-                                        ["bldc.e_a", "bldc.e_b", "bldc.e_c", "bldc.v_a"],
-                                        ["bldc.T_e", "bldc.T_load"]], 1.45, 1.49,
-                           FIGURES / f"{name}-waveforms.png",
-                           "rpm-step: commutation at 600 rpm, 15° collective (switching model)")
-                print(f"  {png.relative_to(ROOT)}")
-            if name == "thrust-vector":
-                png = polar_side_force(result.csv, FIGURES / f"{name}-polar.png",
-                                       title="thrust-vector: side force, demanded and produced [N]")
-                print(f"  {png.relative_to(ROOT)}")
             if name == "thesis-thrust-table":
                 png, simulated = thrust_table_comparison(result.csv, spec,
                                                          FIGURES / f"{name}-table35.png")

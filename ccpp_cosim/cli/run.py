@@ -49,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
     from ccpp_cosim import systems
     from ccpp_cosim.master import Simulation, load_system
     from ccpp_cosim.master.errors import SystemFileError
-    from ccpp_cosim.master.plot import plot_signals
+    from ccpp_cosim.master.plot import plot_spec
+    from ccpp_cosim.master.spec import PlotSpec
 
     if args.list:
         for name, path in systems.available().items():
@@ -86,12 +87,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"pacing: {pacer.report().summary()}")
     print(f"results: {result.csv}")
     if not args.no_plots:
-        figures = [(plot.title, [list(p) for p in plot.panels]) for plot in spec.plots]
+        figures = list(spec.plots)
         if args.plot:
-            figures.append(("selected signals", [args.plot.split(",")]))
+            figures.append(PlotSpec("selected signals", (tuple(args.plot.split(",")),)))
         elif not figures or args.plot == "":
-            figures.append((spec.name, _default_panels(result.signals)))
-        for k, (title, panels) in enumerate(figures, start=1):
-            png = plot_signals(result.csv, panels, out / f"{spec.name}-{k}.png", title)
-            print(f"plot: {png}")
+            figures.append(PlotSpec(spec.name, tuple(map(tuple, _default_panels(result.signals)))))
+        for k, plot in enumerate(figures, start=1):
+            print(f"plot: {plot_spec(result.csv, plot, out / f'{spec.name}-{k}.png')}")
     return 0

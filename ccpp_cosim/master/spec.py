@@ -62,10 +62,17 @@ class Event:
 
 @dataclass(frozen=True)
 class PlotSpec:
-    """One figure: a title and the signals (``component.variable``) in each panel."""
+    """One figure: a title and the signals (``component.variable``) in each panel.
+
+    ``kind = "time"``: signals against time, optionally only over ``window`` (start, stop) [s];
+    ``kind = "polar"``: each panel lists (x, y) pairs of signals, drawn as the vector's
+    magnitude against its direction atan2(y, x) (e.g. a side force F_y + i F_z).
+    """
 
     title: str
     panels: tuple[tuple[str, ...], ...]
+    kind: Literal["time", "polar"] = "time"
+    window: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -176,7 +183,21 @@ def _plots(raw: Any, path: Path | None) -> tuple[PlotSpec, ...]:
             for signal in panel:
                 _signal(signal, path, f"{item}.panels[{j}]")
             panels.append(tuple(panel))
-        plots.append(PlotSpec(str(plot.get("title", f"plot {k + 1}")), tuple(panels)))
+        unknown = set(plot) - {"title", "panels", "kind", "window"}
+        if unknown:
+            raise SystemFileError(path, f"{item}.{sorted(unknown)[0]}", "unknown key")
+        kind = plot.get("kind", "time")
+        if kind not in ("time", "polar"):
+            raise SystemFileError(path, f"{item}.kind", f"{kind!r} is neither 'time' nor 'polar'")
+        if kind == "polar" and any(len(panel) % 2 for panel in panels):
+            raise SystemFileError(path, f"{item}.panels", "a polar panel lists (x, y) pairs")
+        window = plot.get("window")
+        if window is not None:
+            if (not isinstance(window, list) or len(window) != 2
+                    or not all(isinstance(w, (int, float)) for w in window) or window[0] >= window[1]):
+                raise SystemFileError(path, f"{item}.window", "must be [start, stop] in s")
+            window = (float(window[0]), float(window[1]))
+        plots.append(PlotSpec(str(plot.get("title", f"plot {k + 1}")), tuple(panels), kind, window))
     return tuple(plots)
 
 

@@ -1,0 +1,183 @@
+"""Sweep throughput on Dask: the same sweep serially in one process, on 1 and on 2 workers.
+
+The sweep is a grid over the lag-chain system (three lags after a step), each run long enough
+(``--steps`` communication steps) that it is CPU-bound. Four ways, side by side in one run:
+
+1. serial: ``execute_run`` called for one run after the other in one plain process (no Dask;
+   a process of its own, because the local clusters' scheduler and nannies run in threads of
+   this one and would take the interpreter lock from a loop here);
+2. a local cluster of 1 worker process (one thread);
+3. a local cluster of 2 worker processes;
+4. two plain processes (concurrent.futures, no Dask): the parallelism the machine gives now.
+
+The clusters are started and warmed up (modules imported on every worker) before the clock
+starts; their start-up time is printed apart. The four ways alternate round by round and the
+best round of each counts. Besides wall time, the CPU seconds of the whole process tree
+(client, scheduler, workers) are summed for each way: they show Dask's overhead even when other
+jobs share the cores and make wall-time ratios meaningless. Prints runs/s, the 2-vs-1-worker
+speed-up (target ≥ 1.7× on two cores) and the per-run overhead of Dask against the serial run.
+Usage: python bench/sweep_scaling.py [--runs 16] [--steps 10000] [--mode in-process|fmu]
+       [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import multiprocessing
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import psutil
+
+from ccpp_cosim import systems
+from ccpp_cosim.master import load_system
+from ccpp_cosim.sweep import SweepSpec, parse_sweep, run_sweep
+from ccpp_cosim.sweep.engine import check_sweep, dask_client, execute_run
+
+
+def cpu_seconds() -> float:
+    """CPU time (user + system) of this process and all its live children: client, scheduler,
+    worker processes. Unlike wall time, it does not grow when other jobs share the cores."""
+    me = psutil.Process()
+    total = 0.0
+    for process in [me, *me.children(recursive=True)]:
+        try:
+            times = process.cpu_times()
+        except psutil.NoSuchProcess:
+            continue
+        total += times.user + times.system
+    return total
+
+
+def timed(function: Callable[[], float]) -> tuple[float, float]:
+    """(wall time the function reports, CPU seconds of the process tree while it ran)."""
+    before = cpu_seconds()
+    wall = function()
+    return wall, cpu_seconds() - before
+
+
+def make_spec(runs: int, steps: int, mode: str) -> SweepSpec:
+    system = load_system(systems.resolve("lag-chain"))
+    system = system.with_changes(step=1.0 / steps, stop_time=1.0)
+    gains = [0.5 + k * 0.25 for k in range(runs)]
+    return parse_sweep({"sweep": {"name": "scaling", "mode": mode},
+                        "parameters": {"lag3.K": gains},
+                        "figures": {"y_end": {"signal": "lag3.y", "kind": "final"},
+                                    "settle": {"signal": "lag3.y", "kind": "settling_time"}}},
+                       system=system)
+
+
+def on_cluster(spec: SweepSpec, out: Path, client: object) -> float:
+    result = run_sweep(spec, out, client=client, progress=False, keep="none", check=False)
+    assert result.failed == 0 and result.ran == result.total
+    return result.wall_time
+
+
+def _warm(_: int) -> None:
+    import ccpp_cosim.sweep.engine  # noqa: F401
+
+
+def _run_case(spec: SweepSpec, case: object, out: str) -> str:
+    return execute_run(spec.system, case.values, case.run_id, spec.mode, spec.figures, out, None,
+                       "none")["status"]
+
+
+def plain_processes(spec: SweepSpec, out: Path, pool: ProcessPoolExecutor) -> float:
+    """The same runs on a pool of plain processes (no Dask); with one process, the runs one
+    after the other in one process, the serial reference."""
+    start = time.perf_counter()
+    cases = spec.runs()
+    statuses = list(pool.map(_run_case, [spec] * len(cases), cases,
+                             [str(out / "runs" / c.run_id) for c in cases]))
+    assert statuses == ["ok"] * len(cases)
+    return time.perf_counter() - start
+
+
+def started(workers: int) -> tuple[contextlib.AbstractContextManager, object, float]:
+    start = time.perf_counter()
+    manager = dask_client(n_workers=workers)
+    client = manager.__enter__()
+    client.run(_warm, 0)
+    return manager, client, time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=16)
+    parser.add_argument("--steps", type=int, default=10000, help="steps per run")
+    parser.add_argument("--mode", choices=("in-process", "fmu"), default="in-process")
+    parser.add_argument("--repeat", type=int, default=3, help="best of this many sweeps")
+    args = parser.parse_args()
+
+    spec = make_spec(args.runs, args.steps, args.mode)
+    load_before = os.getloadavg()[0]
+    check_sweep(spec)  # builds the FMUs once (fmu mode), outside every clock
+    work = Path(tempfile.mkdtemp(prefix="sweep_scaling_"))
+    try:
+        # Both clusters stay up (idle workers cost nothing) and the three ways alternate round
+        # by round, so that a change in the machine's load hits all three alike.
+        manager_one, one_worker, start_one = started(1)
+        try:
+            manager_two, two_workers, start_two = started(2)
+            try:
+                walls: dict[str, list[float]] = {"serial": [], "one": [], "two": [], "pool": []}
+                cpus: dict[str, list[float]] = {key: [] for key in walls}
+                spawn = multiprocessing.get_context("spawn")
+                with ProcessPoolExecutor(2, mp_context=spawn) as pool, \
+                        ProcessPoolExecutor(1, mp_context=spawn) as single:
+                    list(pool.map(_warm, range(2)))
+                    list(single.map(_warm, range(1)))
+                    for k in range(args.repeat):
+                        ways = {
+                            "serial": lambda: plain_processes(spec, work / f"serial-{k}", single),
+                            "one": lambda: on_cluster(spec, work / f"one-{k}", one_worker),
+                            "two": lambda: on_cluster(spec, work / f"two-{k}", two_workers),
+                            "pool": lambda: plain_processes(spec, work / f"pool-{k}", pool),
+                        }
+                        for key, way in ways.items():
+                            wall, cpu = timed(way)
+                            walls[key].append(wall)
+                            cpus[key].append(cpu)
+            finally:
+                manager_two.__exit__(None, None, None)
+        finally:
+            manager_one.__exit__(None, None, None)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    serial_time, one, two, pool_time = (min(walls[key])
+                                        for key in ("serial", "one", "two", "pool"))
+    cpu = {key: min(values) for key, values in cpus.items()}
+
+    n = args.runs
+    load_after = os.getloadavg()[0]
+    print(f"sweep: {n} runs of lag-chain, {args.steps} steps each, {args.mode}; "
+          f"best of {args.repeat}")
+    print(f"{'':22s}{'wall [s]':>10s}{'runs/s':>10s}{'CPU [s]':>10s}{'CPU/run [ms]':>14s}")
+    for label, key, wall in (("serial, one process", "serial", serial_time),
+                             ("dask, 1 worker", "one", one), ("dask, 2 workers", "two", two),
+                             ("2 plain processes", "pool", pool_time)):
+        print(f"{label:22s}{wall:10.2f}{n / wall:10.2f}{cpu[key]:10.2f}"
+              f"{cpu[key] / n * 1e3:14.1f}")
+    print(f"cluster start-up (not in the walls): 1 worker {start_one:.2f} s, "
+          f"2 workers {start_two:.2f} s")
+    print(f"speed-up 2 workers / 1 worker:   {one / two:.2f}x (target >= 1.7x)")
+    print(f"speed-up 2 workers / serial:     {serial_time / two:.2f}x")
+    print(f"speed-up 2 plain processes / serial: {serial_time / pool_time:.2f}x (what the "
+          f"machine's free cores allow now; 1-min load {load_before:.1f} before, "
+          f"{load_after:.1f} after)")
+    print(f"dask 2 workers / 2 plain processes: {two / pool_time:.3f}x")
+    print(f"dask 1 worker / serial:          {one / serial_time:.3f}x; per-run overhead "
+          f"{(one - serial_time) / n * 1e3:+.1f} ms of {serial_time / n * 1e3:.1f} ms per run")
+    print(f"CPU per run, dask 2 workers / serial: {cpu['two'] / cpu['serial']:.3f}x "
+          f"(overhead {(cpu['two'] - cpu['serial']) / n * 1e3:+.1f} ms CPU per run, client, "
+          f"scheduler and workers together)")
+
+
+if __name__ == "__main__":
+    main()

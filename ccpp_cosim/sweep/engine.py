@@ -1,0 +1,239 @@
+"""Running a sweep on Dask distributed: one task per run, one table row per finished task.
+
+By default a local cluster of worker processes with one thread each is started (Python FMUs
+never step in parallel threads: every call takes the interpreter's lock) and shut down at the
+end; ``scheduler`` connects to a running one instead (its workers must see the same files: the
+system, the FMU wrappers and the output folder). A run that fails becomes a row with
+``status = "error"`` and its message; the others go on. Each run writes into
+``<out>/runs/<run_id>/``, removed afterwards unless kept. Rerunning a sweep skips every run id
+already in ``<out>/results.csv``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import math
+import os
+import shutil
+import sys
+import time as _time
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from tqdm import tqdm
+
+from ccpp_cosim.master.errors import MasterError
+from ccpp_cosim.master.results import read_results
+from ccpp_cosim.master.runner import Simulation
+from ccpp_cosim.master.spec import Scalar, SystemSpec
+from ccpp_cosim.sweep.figures import Figure, evaluate, figure_unit
+from ccpp_cosim.sweep.spec import Case, SweepFileError, SweepSpec, apply_values
+from ccpp_cosim.sweep.table import ResultTable, table_columns
+
+Keep = Literal["none", "failed", "all"]
+TABLE_NAME = "results.csv"
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did: its table, how many runs there are, ran now, were skipped, failed."""
+
+    table: Path
+    parquet: Path | None
+    total: int
+    ran: int
+    skipped: int
+    failed: int
+    wall_time: float
+    ran_ids: list[str]
+
+    @property
+    def throughput(self) -> float:
+        """Runs finished per second of wall time (runs done now only)."""
+        return self.ran / self.wall_time if self.wall_time > 0 else math.nan
+
+
+def execute_run(system: SystemSpec, values: dict[str, Scalar], run_id: str, mode: str,
+                figures: tuple[Figure, ...], run_dir: str, fmu_dir: str | None = None,
+                keep: Keep = "failed") -> dict[str, Any]:
+    """One run of a sweep (on a worker, or in this process): the table row, never an exception."""
+    row: dict[str, Any] = {"run_id": run_id, **values, "status": "ok", "message": ""}
+    folder = Path(run_dir)
+    start = _time.perf_counter()
+    try:
+        simulation = Simulation(apply_values(system, values), mode=mode,  # type: ignore[arg-type]
+                                fmu_dir=Path(fmu_dir) if fmu_dir else None)
+        result = simulation.run(folder, progress=False)
+        row["steps"] = result.steps
+        columns, _ = read_results(result.csv)
+        for figure in figures:
+            row[figure.name] = evaluate(figure, columns)
+    except MasterError as error:
+        row["status"], row["message"] = "error", str(error)
+    except Exception as error:  # a model's bug or a bad figure: this run's row, not the sweep's end
+        row["status"], row["message"] = "error", f"{type(error).__name__}: {error}"
+    row["message"] = " ".join(row["message"].split())  # one line in the table
+    row["wall_time_s"] = _time.perf_counter() - start
+    if keep == "none" or (keep == "failed" and row["status"] == "ok"):
+        shutil.rmtree(folder, ignore_errors=True)
+    return row
+
+
+def check_sweep(spec: SweepSpec, fmu_dir: Path | None = None) -> dict[str, str]:
+    """Before any run: the system can be made, every swept name is a settable variable and
+    every figure's signal is recorded (FMUs are built here once, for all workers). Returns the
+    figures' units by name."""
+    where = spec.path
+    simulation = Simulation(spec.system, mode=spec.mode, fmu_dir=fmu_dir)  # type: ignore[arg-type]
+    try:
+        driven = {c.target for c in spec.system.connections}
+        for name in spec.parameters:
+            owner, _, variable = name.partition(".")
+            if owner not in simulation.components or "@" in name:
+                continue  # system.step / system.stop_time, or an event the master checks
+            var = simulation.components[owner].variables.get(variable)
+            if var is None:
+                raise SweepFileError(where, f"parameters.{name}",
+                                     f"{owner} has no variable {variable!r}")
+            if var.causality not in ("parameter", "input") or (owner, variable) in driven:
+                why = "driven by a connection" if (owner, variable) in driven else var.causality
+                raise SweepFileError(where, f"parameters.{name}", f"cannot be set ({why})")
+        for figure in spec.figures:
+            for signal in figure.signals:
+                if signal not in simulation.recorded:
+                    raise SweepFileError(where, f"figures.{figure.name}",
+                                         f"{signal!r} is not recorded by the system "
+                                         f"(recorded: {', '.join(simulation.recorded)})")
+        units = dict(zip(simulation.recorded, simulation.recorded_units))
+        return {f.name: figure_unit(f, units[f.signal]) for f in spec.figures}
+    finally:
+        simulation.close()
+
+
+@contextlib.contextmanager
+def dask_client(n_workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
+    """A client of a running scheduler, or of a local cluster of ``n_workers`` (default: one
+    per CPU) single-threaded worker processes on the loopback address; closed on leaving."""
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler, timeout="20s") as client:
+            yield client
+        return
+    if n_workers is None:
+        n_workers = os.cpu_count() or 2
+    if n_workers < 1:
+        raise SweepFileError(None, "--workers", f"{n_workers!r} must be at least 1")
+    # A run that takes its worker process down (a crash in native FMU code) is tried once more
+    # on a fresh worker, then recorded as failed, rather than killing four workers in turn.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+            LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                         host="127.0.0.1", dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def _write_manifest(spec: SweepSpec, out_dir: Path, cases: list[Case],
+                    units: dict[str, str]) -> None:
+    manifest = {
+        "sweep": spec.name, "system": spec.system.name,
+        "system_file": str(spec.system.path) if spec.system.path else None,
+        "mode": spec.mode, "method": spec.method, "samples": spec.samples, "seed": spec.seed,
+        "parameters": spec.parameters, "figures": [f.name for f in spec.figures],
+        "figure_units": units,
+        "runs": len(cases), "system_fingerprint": spec.fingerprint(),
+    }
+    (out_dir / "sweep.json").write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+
+
+def run_sweep(spec: SweepSpec, out_dir: Path | str, n_workers: int | None = None,
+              scheduler: str | None = None, client: Any = None, keep: Keep = "failed",
+              retry_failed: bool = False, restart: bool = False, progress: bool = True,
+              fmu_dir: Path | None = None, check: bool = True) -> SweepResult:
+    """Run every run of ``spec`` not yet in ``<out_dir>/results.csv``.
+
+    ``client``: an open ``dask.distributed.Client`` to use (kept open); otherwise one is made
+    from ``scheduler`` or a local cluster of ``n_workers`` processes (default: one per CPU),
+    and closed at the end.
+    ``keep``: which run folders stay. ``retry_failed``: rerun the failed rows too.
+    ``restart``: start a new table (the old one is deleted).
+    """
+    start = _time.perf_counter()
+    out_dir = Path(out_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    table_path = out_dir / TABLE_NAME
+    if restart:
+        table_path.unlink(missing_ok=True)
+        table_path.with_suffix(".parquet").unlink(missing_ok=True)
+    units = check_sweep(spec, fmu_dir) if check else {}
+    cases = spec.runs()
+    table = ResultTable(table_path, table_columns(spec.parameters, [f.name for f in spec.figures]))
+    _write_manifest(spec, out_dir, cases, units)
+    done = table.done(retry_failed)
+    todo = [case for case in cases if case.run_id not in done]
+    ran_ids: list[str] = []
+    failed = 0
+    try:
+        if todo:
+            owned = contextlib.nullcontext(client) if client is not None else dask_client(
+                n_workers, scheduler)
+            with owned as active:
+                failed = _submit_all(active, spec, todo, out_dir, table, ran_ids, keep, progress,
+                                     fmu_dir)
+    finally:
+        parquet = table.finish(case.run_id for case in cases)
+        with contextlib.suppress(OSError):
+            (out_dir / "runs").rmdir()  # only if no run folder was kept
+    return SweepResult(table_path, parquet, len(cases), len(ran_ids), len(cases) - len(todo),
+                       failed, _time.perf_counter() - start, ran_ids)
+
+
+def _submit_all(client: Any, spec: SweepSpec, todo: list[Case], out_dir: Path,
+                table: ResultTable, ran_ids: list[str], keep: Keep, progress: bool,
+                fmu_dir: Path | None) -> int:
+    from dask.distributed import as_completed
+
+    # The system goes with every task rather than scattered once: a scattered copy dies with
+    # the workers that hold it (a run that crashes two workers would cancel every run after it).
+    system = spec.system
+    batch = uuid.uuid4().hex[:8]  # task keys unique to this call, on a shared scheduler too
+    futures = {}
+    for case in todo:
+        future = client.submit(execute_run, system, case.values, case.run_id, spec.mode,
+                               spec.figures, str(out_dir / "runs" / case.run_id),
+                               str(fmu_dir) if fmu_dir else None, keep,
+                               key=f"run-{case.run_id}-{batch}", pure=False)
+        futures[future] = case
+    failed = 0
+    bar = tqdm(total=len(todo), unit="run", desc=spec.name, disable=not progress,
+               file=sys.stderr)
+    try:
+        for future in as_completed(futures):
+            case = futures[future]
+            if future.status == "finished":
+                row = future.result()
+            else:  # the worker died or the task was lost: this run's row says so
+                try:
+                    error: BaseException = future.exception()
+                except (Exception, asyncio.CancelledError) as cancelled:  # cancelled ones raise
+                    error = cancelled
+                row = {"run_id": case.run_id, **case.values, "status": "error",
+                       "message": f"task failed on the cluster: {type(error).__name__}: {error}"}
+            table.append(row)
+            ran_ids.append(case.run_id)
+            if row["status"] != "ok":
+                failed += 1
+                bar.set_postfix(failed=failed)
+            bar.update(1)
+    except BaseException:
+        client.cancel(list(futures))
+        raise
+    finally:
+        bar.close()
+    return failed
