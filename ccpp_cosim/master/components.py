@@ -8,6 +8,7 @@ batched set per type, one doStep and one batched get per type.
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import os
 import shutil
@@ -180,6 +181,33 @@ _CALLBACKS: Any = None
 _ISSUED_CALLBACKS: list[Any] = []
 
 
+# Each FMU file is unpacked once per process and its library loaded once: a pythonfmu library stays
+# mapped after dlclose, so unpacking it afresh for every component of every run would map a new
+# copy each time (about 1 MiB per instance per run in a long sweep). The folders go at exit.
+_EXTRACTIONS: dict[tuple[str, int, int], str] = {}
+
+
+def _extracted(fmu: Path) -> str:
+    from fmpy import extract
+
+    stat = fmu.stat()
+    key = (str(fmu.resolve()), stat.st_mtime_ns, stat.st_size)
+    if key not in _EXTRACTIONS:
+        target = tempfile.mkdtemp(prefix=f"ccpp_{fmu.stem}_")
+        _EXTRACTIONS[key] = str(extract(str(fmu), unzipdir=target))
+    return _EXTRACTIONS[key]
+
+
+def remove_extractions() -> None:
+    """Delete the unpacked FMU folders (at exit; the libraries in them stay mapped)."""
+    for folder in _EXTRACTIONS.values():
+        shutil.rmtree(folder, ignore_errors=True)
+    _EXTRACTIONS.clear()
+
+
+atexit.register(remove_extractions)
+
+
 def exit_process(code: int) -> None:
     """End the process now, skipping native exit handlers, once FMU libraries were loaded.
 
@@ -189,6 +217,7 @@ def exit_process(code: int) -> None:
     ("corrupted double-linked list", exit 134). Everything the run wrote is closed and flushed
     before this is called; nothing else is left to do at exit.
     """
+    remove_extractions()
     sys.stdout.flush()
     sys.stderr.flush()
     if _NATIVE_LIBRARIES_LOADED:
@@ -236,7 +265,7 @@ class FmuComponent(Component):
     kind = "fmu"
 
     def __init__(self, name: str, fmu_path: Path, logging_on: bool = True) -> None:
-        from fmpy import extract, read_model_description
+        from fmpy import read_model_description
         from fmpy.fmi2 import FMU2Slave
 
         self.name = name
@@ -256,10 +285,9 @@ class FmuComponent(Component):
                                              v.variability, v.start)
         global _NATIVE_LIBRARIES_LOADED
         _NATIVE_LIBRARIES_LOADED = True
-        self._tmp = Path(tempfile.mkdtemp(prefix=f"ccpp_{name}_"))
         self.log: deque[str] = deque(maxlen=40)
         self._logging_on = logging_on
-        unzip = extract(str(self.path), unzipdir=str(self._tmp))
+        unzip = _extracted(self.path)
         self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=unzip,
                              modelIdentifier=self.description.coSimulation.modelIdentifier,
                              instanceName=name)
@@ -384,4 +412,3 @@ class FmuComponent(Component):
                 pass
         if _LOG_SINKS.get(self.name) is self.log:
             del _LOG_SINKS[self.name]
-        shutil.rmtree(self._tmp, ignore_errors=True)
