@@ -1,4 +1,4 @@
-"""Run every built-in scenario and write the figures and numbers quoted in docs/scenarios.md.
+"""Run every built-in scenario and write the figures and numbers quoted in README.md.
 
 For each scenario (ccpp_cosim/systems/*.toml except the lag-chain placeholder): the figures of
 its [[plots]] (as ``ccpp-cosim run --scenario NAME`` draws them, polar plots and time windows
@@ -82,7 +82,7 @@ def settle_time(t: np.ndarray, y: np.ndarray, target: float, tol: float, after: 
 
 
 def numbers(name: str, columns: dict[str, np.ndarray], spec) -> list[str]:
-    """The numbers docs/scenarios.md quotes, as Markdown bullets."""
+    """The numbers README.md quotes, as Markdown bullets."""
     t = columns["time"]
     lines = []
     if name == "ccpp":

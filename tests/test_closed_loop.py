@@ -23,7 +23,7 @@ from ccpp_cosim.master import Simulation, load_system, read_results
 from ccpp_cosim.master.spec import Event, SystemSpec
 from ccpp_cosim.vehicle import AltitudeVehicle
 
-#: Speed tolerance the docs state (docs/scenarios.md): within 1 % of the setpoint.
+#: Speed tolerance the docs state (README.md, "The default system"): within 1 % of the setpoint.
 SPEED_TOLERANCE = 0.01
 
 
