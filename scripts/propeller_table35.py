@@ -20,20 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from ccpp_cosim.propeller import geometry, loads
+from ccpp_cosim.propeller.thesis_table import LIFT_N as MEASURED
+from ccpp_cosim.propeller.thesis_table import PITCH_DEG, RPM
 
-RPM = np.array([1500, 2000, 3000, 4000, 5000, 6000, 7000, 8000], dtype=float)
-PITCH_DEG = np.array([0, 5, 10, 15, 20], dtype=float)
-#: Thesis Table 3.5, lift [N], rows rpm, columns pitch (as ../shared/reference/ccpp-models.md §4).
-MEASURED = np.array([
-    [0.00402, 0.01530, 0.02649, 0.06180, 0.06298],
-    [0.00628, 0.02207, 0.04120, 0.08888, 0.08976],
-    [0.01678, 0.05356, 0.09241, 0.21484, 0.21572],
-    [0.02776, 0.08858, 0.15421, 0.35463, 0.35551],
-    [0.04032, 0.12596, 0.21484, 0.50472, 0.50561],
-    [0.04827, 0.15304, 0.26104, 0.61509, 0.61568],
-    [0.06131, 0.18865, 0.31196, 0.71809, 0.71868],
-    [0.07573, 0.23309, 0.39642, 0.93411, 0.93440],
-])
 README_FIGURE = Path(__file__).resolve().parents[1] / "fmus" / "propeller" / "propeller_table35.png"
 
 

@@ -31,18 +31,9 @@ SCENARIOS = ("ccpp", "rpm-step", "pitch-fig13", "thrust-vector", "thesis-altitud
              "thesis-thrust-table")
 
 #: Thesis Table 3.5: measured lift [N] of the bench propeller, rows rpm, columns pitch [deg].
-TABLE_35_RPM = (1500, 2000, 3000, 4000, 5000, 6000, 7000, 8000)
-TABLE_35_PITCH = (0, 5, 10, 15, 20)
-TABLE_35 = np.array([
-    [0.00402, 0.01530, 0.02649, 0.06180, 0.06298],
-    [0.00628, 0.02207, 0.04120, 0.08888, 0.08976],
-    [0.01678, 0.05356, 0.09241, 0.21484, 0.21572],
-    [0.02776, 0.08858, 0.15421, 0.35463, 0.35551],
-    [0.04032, 0.12596, 0.21484, 0.50472, 0.50561],
-    [0.04827, 0.15304, 0.26104, 0.61509, 0.61568],
-    [0.06131, 0.18865, 0.31196, 0.71809, 0.71868],
-    [0.07573, 0.23309, 0.39642, 0.93411, 0.93440],
-])
+from ccpp_cosim.propeller.thesis_table import LIFT_N as TABLE_35  # noqa: E402
+from ccpp_cosim.propeller.thesis_table import PITCH_DEG as TABLE_35_PITCH  # noqa: E402
+from ccpp_cosim.propeller.thesis_table import RPM as TABLE_35_RPM  # noqa: E402
 
 
 def hold_ends(columns: dict[str, np.ndarray], spec, signal: str) -> np.ndarray:

@@ -32,15 +32,10 @@ from fmpy import read_model_description
 from ccpp_cosim.build import BuildError
 from ccpp_cosim.master.errors import SystemFileError
 from ccpp_cosim.master.spec import ComponentSpec, Event, Scalar, SystemSpec
+from ccpp_cosim.master.ssp import (ANNOTATION_TYPE, CCPP_NS, OSP_NS, SSC_NS, SSD_NAME, SSD_NS,
+                                   SSV_NS)
 
-SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
-SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
-CCPP_NS = "urn:ccpp-cosim:ssp:1"
-ANNOTATION_TYPE = "org.ccpp-cosim.system"
 OSP_ANNOTATION_TYPE = "com.opensimulationplatform"
-SSD_NAME = "SystemStructure.ssd"
 PARAMETER_SET_NAME = "parameters"
 FMU_MIME_TYPE = "application/x-fmu-sharedlibrary"
 
