@@ -75,8 +75,60 @@ def _protect_module_dict(module_name: str) -> None:
         incref(namespace)
 
 
-class ModelSlave(Fmi2Slave):
+class ModelLifecycle:
+    """Initialisation, stepping, warnings and errors of a wrapped model, for the FMI 2.0 slave
+    here and the FMI 3.0 one (ccpp_cosim.export.fmi3): they differ only in their status enum."""
+
+    model: Model
+    instance_name: str
+    _start_time: float
+    _warning_status: ClassVar[Any]
+    _error_status: ClassVar[Any]
+
+    def _log_model_warnings(self) -> None:
+        warnings = getattr(self.model, "warnings", None)
+        if warnings:
+            for message in warnings:
+                self.log(f"{self.instance_name}: {message}", self._warning_status)
+            warnings.clear()
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self.model.initialize(self._start_time)
+        except ModelError as error:
+            self.log(f"{self.instance_name}: {error}", self._error_status)
+            raise
+        self._log_model_warnings()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if not step_size > 0:
+            self.log(f"{self.instance_name}: communication step {step_size!r} s must be positive",
+                     self._error_status)
+            return False
+        try:
+            self.model.step(current_time, step_size)
+        except ModelError as error:
+            self.log(f"{self.instance_name} at t = {current_time:.9g} s: {error}",
+                     self._error_status)
+            return False
+        self._stepped(current_time + step_size)
+        self._log_model_warnings()
+        return True
+
+    def _stepped(self, time: float) -> None:
+        """Hook after a successful step (the FMI 3.0 slave keeps its time variable)."""
+
+    def terminate(self) -> None:
+        close = getattr(self.model, "close", None)
+        if callable(close):
+            close()
+
+
+class ModelSlave(ModelLifecycle, Fmi2Slave):
     """pythonfmu slave around one model instance; subclasses set ``model_class``."""
+
+    _warning_status = Fmi2Status.warning
+    _error_status = Fmi2Status.error
 
     model_class: ClassVar[type[Model]]
 
@@ -138,40 +190,6 @@ class ModelSlave(Fmi2Slave):
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
         self._start_time = start_time
-
-    def _log_model_warnings(self) -> None:
-        warnings = getattr(self.model, "warnings", None)
-        if warnings:
-            for message in warnings:
-                self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
-            warnings.clear()
-
-    def exit_initialization_mode(self) -> None:
-        try:
-            self.model.initialize(self._start_time)
-        except ModelError as error:
-            self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
-            raise
-        self._log_model_warnings()
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if not step_size > 0:
-            self.log(f"{self.instance_name}: communication step {step_size!r} s must be positive",
-                     Fmi2Status.error)
-            return False
-        try:
-            self.model.step(current_time, step_size)
-        except ModelError as error:
-            self.log(f"{self.instance_name} at t = {current_time:.9g} s: {error}", Fmi2Status.error)
-            return False
-        self._log_model_warnings()
-        return True
-
-    def terminate(self) -> None:
-        close = getattr(self.model, "close", None)
-        if callable(close):
-            close()
-
 
 def is_model_slave(cls: object) -> bool:
     """True for a wrapper's slave class (a concrete subclass of ModelSlave)."""

@@ -21,7 +21,8 @@ from typing import Any, ClassVar
 from pythonfmu3 import (Boolean, DefaultExperiment, Fmi3Causality, Fmi3Initial, Fmi3Slave,
                         Fmi3Status, Fmi3Variability, Float64, Int32, String, Unit)
 
-from ccpp_cosim.model import Model, ModelError, Variable
+from ccpp_cosim.fmi_slave import ModelLifecycle
+from ccpp_cosim.model import Model, Variable
 
 _FMI3_CLASSES = {"Real": Float64, "Integer": Int32, "Boolean": Boolean, "String": String}
 
@@ -57,7 +58,7 @@ def _unit(name: str) -> Unit:
     return Unit(name, factor=base.factor, offset=base.offset, **base.exponents)
 
 
-class Fmi3ModelSlave(Fmi3Slave):
+class Fmi3ModelSlave(ModelLifecycle, Fmi3Slave):
     """pythonfmu3 slave around one model instance; subclasses set ``model_class``.
 
     Errors as in the FMI 2.0 wrapper: a bad input during a step is logged (error) and the step
@@ -65,6 +66,8 @@ class Fmi3ModelSlave(Fmi3Slave):
     """
 
     model_class: ClassVar[type[Model]]
+    _warning_status = Fmi3Status.warning
+    _error_status = Fmi3Status.error
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -87,40 +90,8 @@ class Fmi3ModelSlave(Fmi3Slave):
     def setup_experiment(self, start_time: float) -> None:
         self._start_time = self.time = start_time
 
-    def _log_model_warnings(self) -> None:
-        warnings = getattr(self.model, "warnings", None)
-        if warnings:
-            for message in warnings:
-                self.log(f"{self.instance_name}: {message}", Fmi3Status.warning)
-            warnings.clear()
-
-    def exit_initialization_mode(self) -> None:
-        try:
-            self.model.initialize(self._start_time)
-        except ModelError as error:
-            self.log(f"{self.instance_name}: {error}", Fmi3Status.error)
-            raise
-        self._log_model_warnings()
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if not step_size > 0:
-            self.log(f"{self.instance_name}: communication step {step_size!r} s must be positive",
-                     Fmi3Status.error)
-            return False
-        try:
-            self.model.step(current_time, step_size)
-        except ModelError as error:
-            self.log(f"{self.instance_name} at t = {current_time:.9g} s: {error}",
-                     Fmi3Status.error)
-            return False
-        self.time = current_time + step_size
-        self._log_model_warnings()
-        return True
-
-    def terminate(self) -> None:
-        close = getattr(self.model, "close", None)
-        if callable(close):
-            close()
+    def _stepped(self, time: float) -> None:
+        self.time = time
 
 
 # pythonfmu3 finds the slave class with a regular expression on the script's lines: the class
