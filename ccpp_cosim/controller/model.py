@@ -265,19 +265,23 @@ class CcppController(Model):
         self.speed_error_rpm = self.speed_loop.error_rpm
         self.speed_reference_rpm = self.speed_loop.reference_rpm
 
-        pots = [getattr(self, f"V_pot_{j}") for j in (1, 2, 3)]
-        rates = [getattr(self, f"manual_pulse_rate_{j}") for j in (1, 2, 3)]
-        dirs = [getattr(self, f"manual_direction_{j}") for j in (1, 2, 3)]
-        pitch = self.pitch_loop.sample(settings, pots, self.pitch_manual, rates, dirs)
-        for j in range(3):
-            setattr(self, f"pulse_rate_{j + 1}", pitch.rates[j])
-            setattr(self, f"direction_{j + 1}", pitch.directions[j])
-            setattr(self, f"L_target_{j + 1}", pitch.targets[j])
-            setattr(self, f"L_measured_{j + 1}", pitch.positions[j])
+        pots = (self.V_pot_1, self.V_pot_2, self.V_pot_3)
+        if self.pitch_manual:
+            rates = (self.manual_pulse_rate_1, self.manual_pulse_rate_2, self.manual_pulse_rate_3)
+            dirs = (self.manual_direction_1, self.manual_direction_2, self.manual_direction_3)
+            pitch = self.pitch_loop.sample(settings, pots, True, rates, dirs)
+        else:
+            pitch = self.pitch_loop.sample(settings, pots, False)
+        self.pulse_rate_1, self.pulse_rate_2, self.pulse_rate_3 = pitch.rates
+        self.direction_1, self.direction_2, self.direction_3 = pitch.directions
+        self.L_target_1, self.L_target_2, self.L_target_3 = pitch.targets
+        self.L_measured_1, self.L_measured_2, self.L_measured_3 = pitch.positions
         self.pitch_in_position = pitch.in_position
 
     def step(self, t: float, dt: float) -> None:
-        self.require_finite_inputs()
+        values = tuple(getattr(self, name) for name in _REAL_INPUTS)
+        if not all(map(math.isfinite, values)):
+            self.require_finite(_REAL_INPUTS)
         tolerance = 1e-9 * self.sample_time
         first = math.ceil((t - self._t0 - tolerance) / self.sample_time)
         self._samples_done = max(self._samples_done, first)  # a master that skipped time
@@ -285,3 +289,7 @@ class CcppController(Model):
         while (t_k := self._t0 + self._samples_done * self.sample_time) < end:
             self._sample(t_k)
             self._samples_done += 1
+
+
+_REAL_INPUTS = tuple(v.name for v in CcppController.variables
+                     if v.causality == "input" and v.type == "Real")

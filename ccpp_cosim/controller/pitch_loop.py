@@ -111,6 +111,8 @@ class PitchLoop:
         self.settings = settings
         self.moving = [0, 0, 0]
         self.command: PitchCommand | None = None
+        self._targets_key: tuple[float, ...] | None = None
+        self._targets: tuple[float, ...] = ()
 
     def reset(self) -> None:
         """Stop every actuator (the band logic restarts from rest)."""
@@ -129,7 +131,11 @@ class PitchLoop:
         for j, volts in enumerate(pot_voltages, start=1):
             if not math.isfinite(volts):
                 raise ModelError(f"V_pot_{j} = {volts!r} V is not finite")
-        targets = target_displacements(*settings_deg)
+        settings_key = tuple(settings_deg)
+        if settings_key != self._targets_key:      # the inverse kinematics only on a new command
+            self._targets = tuple(float(t) for t in target_displacements(*settings_key))
+            self._targets_key = settings_key
+        targets = self._targets
         positions = [float(displacement_from_voltage(v)) for v in pot_voltages]
         errors = [float(t - p) for t, p in zip(targets, positions)]
         if manual:
@@ -139,9 +145,8 @@ class PitchLoop:
         in_position = not manual and all(m == 0 for m in self.moving) and all(
             abs(e) <= self.settings.deadband_in for e in errors)
         self.command = PitchCommand(tuple(rates), tuple(directions),  # type: ignore[arg-type]
-                                    tuple(float(t) for t in targets),  # type: ignore[arg-type]
-                                    tuple(positions), tuple(errors),  # type: ignore[arg-type]
-                                    in_position)
+                                    targets, tuple(positions),  # type: ignore[arg-type]
+                                    tuple(errors), in_position)  # type: ignore[arg-type]
         return self.command
 
     def _automatic(self, errors: list[float]) -> tuple[list[float], list[int]]:

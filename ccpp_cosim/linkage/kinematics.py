@@ -6,7 +6,8 @@ what the rig has to compute from its potentiometers: the 3×3 nonlinear solve of
 Jacobian, started from the inverse of the linear part (p_j1…p_j3), with a backtracking line
 search; if that fails it falls back to a continuation from the linear to the full polynomial
 (the nonlinear terms switched on in steps, Newton-corrected at each), which follows the one root
-connected to the linear solution. A displacement triple whose settings lie outside the paper's
+connected to the linear solution (compiled with numba: the solve runs every step of a moving
+linkage). A displacement triple whose settings lie outside the paper's
 ranges (±29°, ±20°, ±20°) by more than ``tolerance_deg``, or for which no root is found, is outside
 what the linkage can reach: :class:`UnreachableError`.
 """
@@ -17,7 +18,9 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
+from ccpp_cosim import numba_cache  # noqa: F401  (kernel cache that survives FMU unpacking)
 from ccpp_cosim.linkage import polynomial
 from ccpp_cosim.linkage.settings import (clamp_settings, normalised_inputs, range_excess_deg,
                                          settings_from_normalised)
@@ -29,8 +32,7 @@ _MAX_NEWTON = 40
 _CONTINUATION_STEPS = 20
 
 _OFFSETS, _LINEAR = polynomial.linear_part()
-_OFFSETS_T = tuple(float(v) for v in _OFFSETS)
-_LINEAR_T = tuple(tuple(float(v) for v in row) for row in _LINEAR)
+_COEFFICIENTS, _EXPONENTS = polynomial.term_arrays()
 
 
 class UnreachableError(ModelError):
@@ -50,65 +52,109 @@ def inverse(collective_deg: float, cyclic1_deg: float, cyclic2_deg: float) -> np
     return polynomial.displacements(*normalised_inputs(collective_deg, cyclic1_deg, cyclic2_deg))
 
 
-def _solve3(m: list, r: tuple) -> tuple[float, float, float] | None:
-    """x with m·x = r for a 3×3 matrix (Cramer's rule; None if singular)."""
-    (a, b, c), (d, e, f), (g, h, i) = m
+@njit(cache=True)
+def _solve3(m: np.ndarray, r0: float, r1: float, r2: float) -> tuple[bool, float, float, float]:
+    """x with m·x = r for a 3×3 matrix (Cramer's rule); (False, …) if singular."""
+    a, b, c = m[0, 0], m[0, 1], m[0, 2]
+    d, e, f = m[1, 0], m[1, 1], m[1, 2]
+    g, h, i = m[2, 0], m[2, 1], m[2, 2]
     det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     if det == 0.0 or not math.isfinite(det):
-        return None
-    x = r[0] * (e * i - f * h) - b * (r[1] * i - f * r[2]) + c * (r[1] * h - e * r[2])
-    y = a * (r[1] * i - f * r[2]) - r[0] * (d * i - f * g) + c * (d * r[2] - r[1] * g)
-    z = a * (e * r[2] - r[1] * h) - b * (d * r[2] - r[1] * g) + r[0] * (d * h - e * g)
-    return x / det, y / det, z / det
+        return False, 0.0, 0.0, 0.0
+    x = r0 * (e * i - f * h) - b * (r1 * i - f * r2) + c * (r1 * h - e * r2)
+    y = a * (r1 * i - f * r2) - r0 * (d * i - f * g) + c * (d * r2 - r1 * g)
+    z = a * (e * r2 - r1 * h) - b * (d * r2 - r1 * g) + r0 * (d * h - e * g)
+    return True, x / det, y / det, z / det
 
 
-def _newton(target: tuple, x: tuple, blend: float = 1.0) -> tuple | None:
-    """Damped Newton on p0 + M·x + blend·(P(x) − p0 − M·x) = target; None if it fails.
+@njit(cache=True)
+def _residual(x: np.ndarray, target: np.ndarray, blend: float, offsets: np.ndarray,
+              linear: np.ndarray, coefficients: np.ndarray, exponents: np.ndarray,
+              out: np.ndarray) -> float:
+    """out = p0 + M·x + blend·(P(x) − p0 − M·x) − target [in]; returns max |out| (NaN kept as
+    Python's max keeps it)."""
+    polynomial.values_into(x[0], x[1], x[2], coefficients, exponents, out)
+    norm = 0.0
+    for j in range(3):
+        s = 0.0
+        for k in range(3):
+            s += linear[j, k] * x[k]
+        lin = offsets[j] + s
+        out[j] = lin + blend * (out[j] - lin) - target[j]
+        size = abs(out[j])
+        if j == 0 or size > norm:
+            norm = size
+    return norm
 
-    Plain floats: the 3×3 solve is called every step of a moving linkage.
-    """
 
-    def residual(z: tuple) -> tuple:
-        full = polynomial.displacement_values(*z)
-        out = []
-        for j in range(3):
-            linear = _OFFSETS_T[j] + sum(_LINEAR_T[j][k] * z[k] for k in range(3))
-            out.append(linear + blend * (full[j] - linear) - target[j])
-        return tuple(out)
-
-    def jacobian(z: tuple) -> list:
-        rows = polynomial.jacobian_rows(*z)
-        return [tuple(_LINEAR_T[j][k] + blend * (rows[j][k] - _LINEAR_T[j][k]) for k in range(3))
-                for j in range(3)]
-
-    r = residual(x)
-    norm = max(abs(v) for v in r)
+@njit(cache=True)
+def _newton(target: np.ndarray, x: np.ndarray, blend: float, offsets: np.ndarray,
+            linear: np.ndarray, coefficients: np.ndarray, exponents: np.ndarray) -> bool:
+    """Damped Newton on p0 + M·x + blend·(P(x) − p0 − M·x) = target, in place on ``x``;
+    False if it fails (``x`` is then undefined)."""
+    r = np.empty(3)
+    r_new = np.empty(3)
+    x_new = np.empty(3)
+    jac = np.empty((3, 3))
+    norm = _residual(x, target, blend, offsets, linear, coefficients, exponents, r)
     polish = 0
     for _ in range(_MAX_NEWTON):
         if norm < RESIDUAL_TOL_IN:
             # Two more full steps take (a, b, c) to rounding level: near a cyclic axis the
             # settings go as the square root of b or c, so 1e-13 in b would be 1e-5 deg.
             if polish == 2:
-                return x
+                return True
             polish += 1
-        dx = _solve3(jacobian(x), tuple(-v for v in r))
-        if dx is None:
-            return None
+        polynomial.jacobian_into(x[0], x[1], x[2], coefficients, exponents, jac)
+        for j in range(3):
+            for k in range(3):
+                jac[j, k] = linear[j, k] + blend * (jac[j, k] - linear[j, k])
+        ok, d0, d1, d2 = _solve3(jac, -r[0], -r[1], -r[2])
+        if not ok:
+            return False
         step = 1.0
         while True:
-            x_new = tuple(xi + step * di for xi, di in zip(x, dx))
-            r_new = residual(x_new)
-            norm_new = max(abs(v) for v in r_new)
+            x_new[0] = x[0] + step * d0
+            x_new[1] = x[1] + step * d1
+            x_new[2] = x[2] + step * d2
+            norm_new = _residual(x_new, target, blend, offsets, linear, coefficients,
+                                 exponents, r_new)
             if norm_new < norm or norm_new < RESIDUAL_TOL_IN or polish:
                 break
             step *= 0.5
             if step < 1e-6:
                 # Line search stalled: accept if already at rounding level, else give up.
-                return x if norm < 100 * RESIDUAL_TOL_IN else None
-        x, r, norm = x_new, r_new, norm_new
-        if not all(abs(v) < 10.0 for v in x):
-            return None
-    return x if norm < RESIDUAL_TOL_IN else None
+                return norm < 100 * RESIDUAL_TOL_IN
+        x[:] = x_new
+        r[:] = r_new
+        norm = norm_new
+        if not (abs(x[0]) < 10.0 and abs(x[1]) < 10.0 and abs(x[2]) < 10.0):
+            return False
+    return norm < RESIDUAL_TOL_IN
+
+
+@njit(cache=True)
+def _solve_kernel(target: np.ndarray, guess: np.ndarray, use_guess: bool, offsets: np.ndarray,
+                  linear: np.ndarray, coefficients: np.ndarray,
+                  exponents: np.ndarray) -> tuple[bool, np.ndarray]:
+    """The solve of :func:`solve_normalised`: guess, then the linear start, then continuation."""
+    ok, s0, s1, s2 = _solve3(linear, target[0] - offsets[0], target[1] - offsets[1],
+                             target[2] - offsets[2])
+    start = np.array([s0, s1, s2])
+    x = np.empty(3)
+    if use_guess:
+        x[:] = guess
+        if _newton(target, x, 1.0, offsets, linear, coefficients, exponents):
+            return True, x
+    x[:] = start
+    if _newton(target, x, 1.0, offsets, linear, coefficients, exponents):
+        return True, x
+    x[:] = start
+    for k in range(1, _CONTINUATION_STEPS + 1):
+        if not _newton(target, x, k / _CONTINUATION_STEPS, offsets, linear, coefficients,
+                       exponents):
+            return False, x
+    return True, x
 
 
 def solve_normalised(displacements_in: Sequence[float],
@@ -118,22 +164,15 @@ def solve_normalised(displacements_in: Sequence[float],
     ``guess`` (a, b, c), e.g. the previous solution of a moving linkage, is tried first. Raises
     UnreachableError if no root connected to the linear solution is found.
     """
-    target = tuple(float(v) for v in displacements_in)
-    start = _solve3([list(row) for row in _LINEAR_T],
-                    tuple(t - o for t, o in zip(target, _OFFSETS_T)))
-    x = None
-    if guess is not None:
-        x = _newton(target, tuple(float(v) for v in guess))
-    if x is None:
-        x = _newton(target, start)
-    if x is None:
-        x = start
-        for k in range(1, _CONTINUATION_STEPS + 1):
-            x = _newton(target, x, k / _CONTINUATION_STEPS)
-            if x is None:
-                raise UnreachableError(
-                    f"displacements {list(target)} in: the polynomial solve found no root")
-    return np.array(x)
+    target = np.array([float(v) for v in displacements_in])
+    use_guess = guess is not None
+    start = np.array([float(v) for v in guess]) if use_guess else target
+    ok, x = _solve_kernel(target, start, use_guess, _OFFSETS, _LINEAR, _COEFFICIENTS,
+                          _EXPONENTS)
+    if not ok:
+        raise UnreachableError(
+            f"displacements {target.tolist()} in: the polynomial solve found no root")
+    return x
 
 
 def forward(displacements_in: Sequence[float],

@@ -41,6 +41,7 @@ from ccpp_cosim.model import Model, ModelError, boolean, integer, real
 
 ACTUATORS = (1, 2, 3)
 BLADES = tuple(range(1, N_BLADES + 1))
+_MANUAL_INPUTS = tuple((j, f"pulse_rate_{j}", f"direction_{j}") for j in ACTUATORS)
 
 
 def _variables() -> tuple:
@@ -98,6 +99,9 @@ def _variables() -> tuple:
     return tuple(v)
 
 
+_REAL_INPUTS = tuple(v.name for v in _variables() if v.causality == "input" and v.type == "Real")
+
+
 class SwashPlateLinkage(Model):
     """CCPP swash-plate linkage: stepper actuators, pot feedback, blade pitch (paper §3.1)."""
 
@@ -143,6 +147,8 @@ class SwashPlateLinkage(Model):
             raise ModelError("initial actuator positions give no linkage setting")
         self._meas = self._reached
         self._meas_voltages: list[float] | None = None
+        self._out_positions: tuple[int, ...] | None = None
+        self._reached_key = None
         self.warnings = []
         self._update_outputs()
 
@@ -172,12 +178,14 @@ class SwashPlateLinkage(Model):
     # ------------------------------------------------------------------ stepping
 
     def _check_inputs(self) -> None:
-        self.require_finite_inputs()
-        for j in ACTUATORS:
-            rate = getattr(self, f"pulse_rate_{j}")
+        values = tuple(getattr(self, name) for name in _REAL_INPUTS)
+        if not all(map(math.isfinite, values)):
+            self.require_finite(_REAL_INPUTS)
+        for j, rate_name, direction_name in _MANUAL_INPUTS:
+            rate = getattr(self, rate_name)
             if rate < 0.0:
                 raise ModelError(f"pulse_rate_{j} = {rate!r} pulse/s must be non-negative")
-            direction = getattr(self, f"direction_{j}")
+            direction = getattr(self, direction_name)
             if direction not in (-1, 0, 1):
                 raise ModelError(f"direction_{j} = {direction!r} must be -1, 0 or +1")
 
@@ -260,22 +268,27 @@ class SwashPlateLinkage(Model):
     # ------------------------------------------------------------------ outputs
 
     def _update_outputs(self) -> None:
-        displacements = [act.displacement_in for act in self._actuators]
-        voltages = self._daq.read(displacements)
-        for j, act, x, v in zip(ACTUATORS, self._actuators, displacements, voltages):
-            setattr(self, f"L_{j}", x)
-            setattr(self, f"pulses_{j}", act.position)
-            setattr(self, f"V_pot_{j}", v)
-        if voltages != self._meas_voltages:      # the solve only when a reading changed
-            self._meas_voltages = voltages
-            measured = self._solve(self._daq.displacements(voltages), measured=True)
-            self.meas_valid = measured is not None
-            if measured is not None:
-                self._meas = measured
+        positions = tuple(act.position for act in self._actuators)
+        if positions != self._out_positions or self._daq.noise_std_v > 0.0:
+            # Displacements, readings and their solve are functions of the positions (without
+            # noise): recomputed only when an actuator moved.
+            self._out_positions = positions
+            displacements = [act.displacement_in for act in self._actuators]
+            voltages = self._daq.read(displacements)
+            self.L_1, self.L_2, self.L_3 = displacements
+            self.pulses_1, self.pulses_2, self.pulses_3 = positions
+            self.V_pot_1, self.V_pot_2, self.V_pot_3 = voltages
+            if voltages != self._meas_voltages:      # the solve only when a reading changed
+                self._meas_voltages = voltages
+                measured = self._solve(self._daq.displacements(voltages), measured=True)
+                self.meas_valid = measured is not None
+                if measured is not None:
+                    self._meas = measured
         self.collective_meas, self.cyclic1_meas, self.cyclic2_meas = self._meas
         self.collective, self.cyclic1, self.cyclic2 = self._reached
-        self.in_position = all(act.position == target
-                               for act, target in zip(self._actuators, self._targets))
-        pitches = blade_pitches(*(math.radians(s) for s in self._reached), self.shaft_angle)
-        for i, pitch in zip(BLADES, pitches):
-            setattr(self, f"blade_pitch_{i}", pitch)
+        self.in_position = positions == tuple(self._targets)
+        if self._reached is not self._reached_key:
+            self._reached_key = self._reached
+            self._reached_rad = tuple(math.radians(s) for s in self._reached)
+        (self.blade_pitch_1, self.blade_pitch_2, self.blade_pitch_3,
+         self.blade_pitch_4) = blade_pitches(*self._reached_rad, self.shaft_angle)

@@ -32,6 +32,9 @@ i.e. eq. 11 without its ac² term, the last term read as b²c. The argument:
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
+
+from ccpp_cosim import numba_cache  # noqa: F401  (kernel cache that survives FMU unpacking)
 
 Exponents = tuple[int, int, int]
 
@@ -107,3 +110,58 @@ def linear_part() -> tuple[np.ndarray, np.ndarray]:
     offsets = np.array([table[0] for table in TABLE_1])
     matrix = np.array([table[1:4] for table in TABLE_1])
     return offsets, matrix
+
+
+def term_arrays() -> tuple[np.ndarray, np.ndarray]:
+    """The polynomials as arrays for the compiled kernels: coefficients [in], shape (3, n), and
+    exponents (i, j, k), shape (3, n, 3), rows padded with exponent −1 (end of the terms)."""
+    n = max(len(poly) for poly in POLYNOMIALS)
+    coefficients = np.zeros((3, n))
+    exponents = np.full((3, n, 3), -1, dtype=np.int64)
+    for row, poly in enumerate(POLYNOMIALS):
+        for t, (p, powers) in enumerate(poly):
+            coefficients[row, t] = p
+            exponents[row, t] = powers
+    return coefficients, exponents
+
+
+@njit(cache=True)
+def values_into(a: float, b: float, c: float, coefficients: np.ndarray, exponents: np.ndarray,
+                out: np.ndarray) -> None:
+    """:func:`displacement_values` compiled, same arithmetic: L_1..3 [in] into ``out``."""
+    pa = (1.0, a, a * a, a * a * a)
+    pb = (1.0, b, b * b, b * b * b)
+    pc = (1.0, c, c * c, c * c * c)
+    for row in range(3):
+        s = 0.0
+        for t in range(coefficients.shape[1]):
+            i, j, k = exponents[row, t, 0], exponents[row, t, 1], exponents[row, t, 2]
+            if i < 0:
+                break
+            s += coefficients[row, t] * pa[i] * pb[j] * pc[k]
+        out[row] = s
+
+
+@njit(cache=True)
+def jacobian_into(a: float, b: float, c: float, coefficients: np.ndarray,
+                  exponents: np.ndarray, out: np.ndarray) -> None:
+    """:func:`jacobian_rows` compiled, same arithmetic: ∂L_j/∂(a, b, c) [in] into ``out``."""
+    pa = (1.0, a, a * a, a * a * a)
+    pb = (1.0, b, b * b, b * b * b)
+    pc = (1.0, c, c * c, c * c * c)
+    for row in range(3):
+        da = db = dc = 0.0
+        for t in range(coefficients.shape[1]):
+            i, j, k = exponents[row, t, 0], exponents[row, t, 1], exponents[row, t, 2]
+            if i < 0:
+                break
+            p = coefficients[row, t]
+            if i:
+                da += i * p * pa[i - 1] * pb[j] * pc[k]
+            if j:
+                db += j * p * pa[i] * pb[j - 1] * pc[k]
+            if k:
+                dc += k * p * pa[i] * pb[j] * pc[k - 1]
+        out[row, 0] = da
+        out[row, 1] = db
+        out[row, 2] = dc

@@ -51,7 +51,8 @@ def settings_from_blade_pitch(azimuth: np.ndarray,
     blades. Two blades determine only the cyclic component along the blade axis: the
     minimum-norm choice is returned. One blade: collective only."""
     n = len(blade_pitch)
-    collective = float(np.mean(blade_pitch))
+    # np.mean's own arithmetic (the pairwise sum, then one division), without its overhead.
+    collective = float(np.add.reduce(np.asarray(blade_pitch, dtype=float))) / n
     if n == 1:
         return collective, 0.0, 0.0
     if n == 2:
@@ -87,13 +88,9 @@ def steady_solution(rotor: Rotor, omega: float, v_axial: float, collective: floa
         return (inflow, averaged_with_inflow(rotor, omega, v_axial, collective, 0.0, 0.0, inflow),
                 eq, None)
 
-    def averaged(x: tuple[float, float]) -> Loads:
-        return revolution_loads(rotor, omega, v_axial, collective, cyclic1, cyclic2,
-                                InflowState(eq.v_b, x[0], x[1]))
-
-    solution = pitt_peters.steady_harmonics(
-        rotor, v_axial, eq, averaged, None if previous is None else previous.x,
-        None if previous is None else previous.jacobian)
+    solution = pitt_peters.steady_harmonics_revolution(
+        rotor, omega, v_axial, collective, cyclic1, cyclic2, eq,
+        None if previous is None else previous.x, None if previous is None else previous.jacobian)
     inflow = InflowState(eq.v_b, solution.x[0], solution.x[1])
     return inflow, solution.loads, eq, solution
 

@@ -18,7 +18,15 @@ Parameters: ``rotor`` preset (0 underwater CCPP, 1 thesis bench, 2 custom from `
 (0 the preset's, 1 thesis NACA 0009, 2 symmetric NACA 0009), ``density`` [kg/m3],
 ``viscosity`` [Pa.s], ``speed_of_sound`` [m/s] (0: the preset's medium), ``stations``,
 ``azimuth_points``, ``tip_loss``, ``inflow_model`` (0 steady, 1 dynamic Pitt–Peters),
-``pitch_input``.
+``pitch_input``, ``resolve_tolerance`` (opt-in reuse of the steady solution, below).
+
+Speed. The steady inflow and the revolution averages are re-solved whenever omega, v_axial or
+the settings change at all (exact; in a closed loop the speed creeps every step, so that is every
+step, and it is most of the step's cost). ``resolve_tolerance`` > 0 reuses the last solution while omega and v_axial stay
+within that fraction of the tip-plus-advance speed |ω|R + |V| and the settings within that many
+radians of the inputs it was solved for; the instantaneous loads still follow the current speed,
+angle and pitch in that inflow. It changes results (by about the tolerance, relatively) and is
+off by default.
 
 Dynamic inflow (:mod:`pitt_peters`): the mean state lags the momentum solution exactly; the two
 harmonic states are driven by the revolution-averaged hub moments (a disc model: it carries the
@@ -37,7 +45,7 @@ from ccpp_cosim.model import Model, ModelError, boolean, integer, real
 from ccpp_cosim.propeller import loads as propeller_loads
 from ccpp_cosim.propeller import pitt_peters
 from ccpp_cosim.propeller.airfoil import symmetric_naca0009, thesis_naca0009
-from ccpp_cosim.propeller.elements import Loads
+from ccpp_cosim.propeller.elements import Loads, summed_loads
 from ccpp_cosim.propeller.geometry import PRESETS, Rotor
 from ccpp_cosim.propeller.inflow import InflowState
 from ccpp_cosim.propeller.medium import Medium
@@ -102,6 +110,10 @@ class Propeller(Model):
         integer("inflow_model", "parameter", 0, "inflow: 0 steady, 1 dynamic Pitt-Peters"),
         integer("pitch_input", "parameter", 1,
                 "0: blade_pitch_1..N inputs, 1: collective/cyclic1/cyclic2 inputs"),
+        real("resolve_tolerance", "parameter", 0.0, "1",
+             "steady inflow re-solved only when omega or v_axial moved by more than this fraction "
+             "of the tip-plus-advance speed, or a setting by more than this [rad], since the "
+             "last solve (0: on any change, exact)"),
     )
     default_step = 1e-3
     default_stop_time = 2.0
@@ -140,6 +152,7 @@ class Propeller(Model):
                                  n_azimuth=self.azimuth_points, tip_loss=self.tip_loss)
 
     def initialize(self, start_time: float) -> None:
+        self.require_non_negative("resolve_tolerance")
         self._inflow_model = self._choice("inflow_model", range(2))
         self._pitch_input = self._choice("pitch_input", range(2))
         self.rotor_geometry = self.build_rotor()
@@ -151,6 +164,11 @@ class Propeller(Model):
         self._eq_key: tuple | None = None
         self._eq: pitt_peters.Equilibrium | None = None
         self._harmonics: pitt_peters.HarmonicSolution | None = None
+        n_blades = self.rotor_geometry.n_blades
+        # blade_azimuths(n_blades, shaft_angle) is shaft_angle + these offsets [rad].
+        self._azimuth_offsets = propeller_loads.blade_azimuths(n_blades, 0.0)
+        self._pitch_names = tuple(f"blade_pitch_{i + 1}" for i in range(n_blades))
+        self._inflow_mean: tuple[InflowState | None, float] = (None, 0.0)
         self.require_finite_inputs()
         pitch, settings = self._pitch_and_settings()
         inflow, averaged = self._steady_solution(settings)
@@ -161,10 +179,10 @@ class Propeller(Model):
 
     def _pitch_and_settings(self) -> tuple[np.ndarray, tuple[float, float, float]]:
         """Blade pitches [rad] and (collective, cyclic1, cyclic2) [rad] from the inputs."""
-        n_blades = self.rotor_geometry.n_blades
-        azimuth = propeller_loads.blade_azimuths(n_blades, self.shaft_angle)
+        azimuth = self.shaft_angle + self._azimuth_offsets
+        self._azimuth = azimuth
         if self._pitch_input == 0:
-            pitch = np.array([getattr(self, f"blade_pitch_{i + 1}") for i in range(n_blades)])
+            pitch = np.array([getattr(self, name) for name in self._pitch_names])
             return pitch, propeller_loads.settings_from_blade_pitch(azimuth, pitch)
         settings = (math.radians(self.collective), math.radians(self.cyclic1),
                     math.radians(self.cyclic2))
@@ -174,13 +192,27 @@ class Propeller(Model):
         """Steady inflow and averaged loads, recomputed only when the inputs change, and
         warm-started from the previous harmonic solution."""
         key = (self.omega, self.v_axial, *settings)
-        if key != self._steady_key or self._steady is None:
+        if (key != self._steady_key or self._steady is None) and not self._close_to_solved(key):
             inflow, averaged, eq, self._harmonics = propeller_loads.steady_solution(
                 self.rotor_geometry, self.omega, self.v_axial, *settings,
                 previous=self._harmonics, previous_equilibrium=self._eq)
             self._steady_key, self._steady = key, (inflow, averaged)
             self._eq_key, self._eq = key[:3], eq
+            # inflow.mean(rotor) is area_mean of eq.v_b, which the equilibrium holds already.
+            self._inflow_mean = (inflow, eq.v_mean)
         return self._steady
+
+    def _close_to_solved(self, key: tuple) -> bool:
+        """With ``resolve_tolerance`` > 0: True if the inputs ``key`` (omega, v_axial, settings)
+        are within the tolerance of those of the last steady solve (its solution is reused)."""
+        tolerance = self.resolve_tolerance
+        if tolerance == 0.0 or self._steady_key is None:
+            return False
+        omega, v_axial, *settings = self._steady_key
+        speed = abs(omega) * self.rotor_geometry.radius + abs(v_axial)
+        moved = max(abs(key[0] - omega) * self.rotor_geometry.radius, abs(key[1] - v_axial))
+        return (moved <= tolerance * speed
+                and all(abs(a - b) <= tolerance for a, b in zip(key[2:], settings)))
 
     def _equilibrium(self, collective: float) -> pitt_peters.Equilibrium:
         key = (self.omega, self.v_axial, collective)
@@ -216,8 +248,13 @@ class Propeller(Model):
         return propeller_loads.averaged_with_inflow(self.rotor_geometry, self.omega,
                                                     self.v_axial, *settings, inflow)
 
+    def _check_inputs(self) -> None:
+        values = tuple(getattr(self, name) for name in _REAL_INPUTS)
+        if not all(map(math.isfinite, values)):
+            self.require_finite(_REAL_INPUTS)
+
     def step(self, t: float, dt: float) -> None:
-        self.require_finite_inputs()
+        self._check_inputs()
         pitch, settings = self._pitch_and_settings()
         if self._inflow_model == 0:
             inflow, averaged = self._steady_solution(settings)
@@ -228,13 +265,23 @@ class Propeller(Model):
     def _update_outputs(self, pitch: np.ndarray, settings: tuple[float, float, float],
                         inflow: InflowState, averaged: Loads) -> None:
         rotor = self.rotor_geometry
-        now = propeller_loads.instantaneous(rotor, self.omega, self.v_axial, self.shaft_angle,
-                                            pitch, inflow)
-        for name in LOAD_NAMES:
-            setattr(self, name, getattr(now, name))
-            setattr(self, f"{name}_mean", getattr(averaged, name))
-        self.v_induced_mean = inflow.mean(rotor)
+        # loads.instantaneous without its argument checks: the inputs were checked above.
+        now = summed_loads(rotor, self.omega, self.v_axial, self._azimuth, pitch, inflow, 1.0)
+        (self.thrust, self.force_y, self.force_z, self.torque, self.moment_y, self.moment_z,
+         self.power) = (now.thrust, now.force_y, now.force_z, now.torque, now.moment_y,
+                        now.moment_z, now.power)
+        (self.thrust_mean, self.force_y_mean, self.force_z_mean, self.torque_mean,
+         self.moment_y_mean, self.moment_z_mean, self.power_mean) = (
+            averaged.thrust, averaged.force_y, averaged.force_z, averaged.torque,
+            averaged.moment_y, averaged.moment_z, averaged.power)
+        if self._inflow_mean[0] is not inflow:       # the same field while the inputs hold
+            self._inflow_mean = (inflow, inflow.mean(rotor))
+        self.v_induced_mean = self._inflow_mean[1]
         self.v_induced_cos = inflow.v_cos
         self.v_induced_sin = inflow.v_sin
         self.collective_used, self.cyclic1_used, self.cyclic2_used = (math.degrees(s)
                                                                       for s in settings)
+
+
+_REAL_INPUTS = tuple(v.name for v in Propeller.variables
+                     if v.causality == "input" and v.type == "Real")

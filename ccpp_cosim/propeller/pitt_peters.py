@@ -41,8 +41,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from ccpp_cosim.propeller.elements import Loads
+from ccpp_cosim.propeller.elements import Loads, _sum_revolution
 from ccpp_cosim.propeller.geometry import Rotor
 from ccpp_cosim.propeller.inflow import InflowState, area_mean, induced_from_phi, solve_phi
 
@@ -83,7 +84,8 @@ def harmonic_gain(rotor: Rotor, v_axial: float, v0: float, harmonics: Pair) -> f
     ``v0`` [m/s] and harmonic amplitudes ``harmonics`` = (v_cos, v_sin) [m/s]."""
     hub_ratio = rotor.hub_radius / rotor.radius
     mass_flow = abs(v_axial + v0) + abs(v0)
-    amplitude = math.hypot(harmonics[0], harmonics[1])
+    # √(a² + b²) rather than math.hypot: the compiled solve repeats it bit for bit.
+    amplitude = math.sqrt(harmonics[0] * harmonics[0] + harmonics[1] * harmonics[1])
     return (0.5 * mass_flow * (1.0 - hub_ratio ** 4)
             + 16.0 / (15.0 * math.pi) * (1.0 - hub_ratio ** 5) * amplitude)
 
@@ -150,6 +152,103 @@ def steady_harmonics(rotor: Rotor, v_axial: float, eq: Equilibrium,
                     j21 + e2 * d1 / norm, j22 + e2 * d2 / norm)
         g = g_new
     return HarmonicSolution(x, loads, jacobian)
+
+
+@njit(cache=True)
+def _revolution_residual(x0: float, x1: float, omega: float, v_axial: float, collective: float,
+                         cyclic1: float, cyclic2: float, azimuth: np.ndarray, r: np.ndarray,
+                         chord: np.ndarray, twist: np.ndarray, radius: float, v_b: np.ndarray,
+                         density: float, viscosity: float, speed_of_sound: float,
+                         airfoil: np.ndarray, load_scale: float, moment_scale: float,
+                         mass_flow_gain: float, amplitude_gain: float) -> tuple:
+    """Revolution-averaged loads (thrust … moment_z) at harmonic inflow (x0, x1) and the harmonic
+    residual there: the arithmetic of :func:`steady_harmonics` with
+    :func:`ccpp_cosim.propeller.elements.revolution_loads`, operation for operation."""
+    loads = load_scale * _sum_revolution(omega, v_axial, collective, cyclic1, cyclic2, azimuth,
+                                         r, chord, twist, radius, v_b, x0, x1, density,
+                                         viscosity, speed_of_sound, airfoil)
+    gain = mass_flow_gain + amplitude_gain * math.sqrt(x0 * x0 + x1 * x1)
+    return loads, -loads[5] / moment_scale - gain * x0, loads[4] / moment_scale - gain * x1
+
+
+@njit(cache=True)
+def _steady_harmonics_revolution(omega: float, v_axial: float, collective: float,
+                                 cyclic1: float, cyclic2: float, azimuth: np.ndarray,
+                                 r: np.ndarray, chord: np.ndarray, twist: np.ndarray,
+                                 radius: float, v_b: np.ndarray, density: float,
+                                 viscosity: float, speed_of_sound: float, airfoil: np.ndarray,
+                                 load_scale: float, moment_scale: float, mass_flow_gain: float,
+                                 amplitude_gain: float, has_guess: bool, guess: np.ndarray,
+                                 has_jacobian: bool, jacobian: np.ndarray,
+                                 fd_floor: float) -> tuple:
+    """:func:`steady_harmonics` for the revolution average, compiled. ``guess`` (v_cos, v_sin)
+    and ``jacobian`` (a11, a12, a21, a22) are used when their flags say so. Returns
+    (v_cos, v_sin, loads (6), jacobian (4))."""
+    args = (omega, v_axial, collective, cyclic1, cyclic2, azimuth, r, chord, twist, radius,
+            v_b, density, viscosity, speed_of_sound, airfoil, load_scale, moment_scale,
+            mass_flow_gain, amplitude_gain)
+    x0, x1 = (guess[0], guess[1]) if has_guess else (0.0, 0.0)
+    loads, g0, g1 = _revolution_residual(x0, x1, *args)
+    jac = jacobian.copy()
+    if g0 == 0.0 and g1 == 0.0:
+        if not has_jacobian:
+            jac[:] = (1.0, 0.0, 0.0, 1.0)
+        return x0, x1, loads, jac
+    if not has_jacobian:
+        step = 1e-6 * max(abs(x0), abs(x1), fd_floor)
+        _, f0, f1 = _revolution_residual(x0 + step, x1, *args)
+        _, h0, h1 = _revolution_residual(x0, x1 + step, *args)
+        jac[:] = ((f0 - g0) / step, (h0 - g0) / step, (f1 - g1) / step, (h1 - g1) / step)
+    for _ in range(MAX_NEWTON):
+        j11, j12, j21, j22 = jac[0], jac[1], jac[2], jac[3]
+        det = j11 * j22 - j12 * j21
+        if det == 0.0 or not math.isfinite(det):
+            break
+        d1 = (-j22 * g0 + j12 * g1) / det
+        d2 = (-j11 * g1 + j21 * g0) / det
+        size = max(abs(x0 + d1), abs(x1 + d2), 1e-12)
+        if max(abs(d1), abs(d2)) <= HARMONIC_TOLERANCE * size:
+            break
+        x0, x1 = x0 + d1, x1 + d2
+        loads, n0, n1 = _revolution_residual(x0, x1, *args)
+        e1 = n0 - g0 - (j11 * d1 + j12 * d2)
+        e2 = n1 - g1 - (j21 * d1 + j22 * d2)
+        norm = d1 * d1 + d2 * d2
+        jac[:] = (j11 + e1 * d1 / norm, j12 + e1 * d2 / norm,
+                  j21 + e2 * d1 / norm, j22 + e2 * d2 / norm)
+        g0, g1 = n0, n1
+    return x0, x1, loads, jac
+
+
+def steady_harmonics_revolution(rotor: Rotor, omega: float, v_axial: float, collective: float,
+                                cyclic1: float, cyclic2: float, eq: Equilibrium,
+                                guess: Pair | None = None,
+                                jacobian: Matrix2 | None = None) -> HarmonicSolution:
+    """:func:`steady_harmonics` with ``averaged`` the revolution average of
+    :func:`ccpp_cosim.propeller.elements.revolution_loads` at settings [rad], in one compiled
+    call (the same arithmetic, so the same result: the per-step solve of the co-simulation)."""
+    medium = rotor.medium
+    hub_ratio = rotor.hub_radius / rotor.radius
+    mass_flow = abs(v_axial + eq.v_mean) + abs(eq.v_mean)
+    x0, x1, loads, jac = _steady_harmonics_revolution(
+        float(omega), float(v_axial), float(collective), float(cyclic1), float(cyclic2),
+        rotor.azimuth_grid, rotor.r, rotor.chord_at, rotor.twist_at, rotor.radius, eq.v_b,
+        medium.density, medium.viscosity, medium.speed_of_sound, rotor.airfoil_params,
+        rotor.n_blades / rotor.n_azimuth * rotor.dr,
+        rotor.medium.density * math.pi * rotor.radius ** 3,
+        0.5 * mass_flow * (1.0 - hub_ratio ** 4),
+        16.0 / (15.0 * math.pi) * (1.0 - hub_ratio ** 5),
+        guess is not None, np.array(_NO_PAIR if guess is None else guess, dtype=float),
+        jacobian is not None, np.array(_NO_MATRIX if jacobian is None else jacobian, dtype=float),
+        1e-3 * rotor.radius)
+    thrust, force_y, force_z, torque, moment_y, moment_z = loads.tolist()
+    return HarmonicSolution((x0, x1), Loads(thrust, force_y, force_z, torque, moment_y,
+                                            moment_z, torque * float(omega)),
+                            tuple(jac.tolist()))
+
+
+_NO_PAIR = (0.0, 0.0)
+_NO_MATRIX = (1.0, 0.0, 0.0, 1.0)
 
 
 def _finite_difference_jacobian(rotor: Rotor, averaged: Callable[[Pair], Loads],
