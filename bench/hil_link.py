@@ -1,9 +1,9 @@
 """HIL link benchmark: sustained command/telemetry exchange rate and deadline misses over a pty.
 
-The rig emulator runs in its own process (``ccpp-cosim rig-emulator --pty``, the project's motor
-in first-order mode and the linkage as the plant, lockstep clock: about 0.15 ms of plant per
-2 ms step, standing in for the firmware's response time) and the hardware proxy steps against
-it, paced to the wall clock by :class:`ccpp_cosim.hw.pacing.WallClockPacer`.
+The rig emulator runs in its own process (``ccpp-cosim rig-emulator --pty --stand-in``: a
+closed-form plant that takes microseconds, standing in for the firmware's response time; the
+link is what is measured) and the hardware proxy steps against it, paced to the wall clock by
+:class:`ccpp_cosim.hw.pacing.WallClockPacer`.
 
 A pty ignores the baud rate, so the emulator (``--baud``) models the UART of both directions:
 a reply leaves only after the command's wire time (bytes × 10 bit / baud, 8N1: 36 bytes with
@@ -44,7 +44,7 @@ def exchange_bytes() -> int:
 def start_emulator(baud: int, seconds: float) -> tuple[subprocess.Popen, str]:
     process = subprocess.Popen([sys.executable, "-m", "ccpp_cosim.cli", "rig-emulator", "--pty",
                                 "--baud", str(baud),
-                                "--plant-mode", "2", "--duration", str(seconds)],
+                                "--stand-in", "--duration", str(seconds)],
                                cwd=REPO, text=True, stdout=subprocess.PIPE,
                                stderr=subprocess.DEVNULL)
     device = process.stdout.readline().strip()

@@ -149,8 +149,19 @@ def _rewrite_description(fmu: Path, model_class: type[Model]) -> None:
             archive.writestr(info, data)
 
 
+def _check_pythonfmu() -> None:
+    import pythonfmu
+
+    binaries = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64"
+    if not binaries.is_dir():
+        raise BuildError(f"pythonfmu imported from {Path(pythonfmu.__file__).parent} has no "
+                         "native binaries (an unpacked FMU's copy?): build from a process that "
+                         "imports the installed pythonfmu")
+
+
 def build_fmu(source: FmuSource, out_dir: Path) -> Path:
     """Build one FMU into ``out_dir`` and return its path."""
+    _check_pythonfmu()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="ccpp_build_") as tmp:

@@ -47,7 +47,9 @@ def test_hil_run_equals_the_simulated_run_within_the_link_resolution(default_sys
                                                                      tmp_path) -> None:
     process, device = start_cli_emulator()
     try:
-        spec = swap_in_proxy(default_system, device, timeout=1.0)
+        # at the simulated run's 1 ms step (the system's [hil] step is 10 ms, for a real link)
+        spec = swap_in_proxy(default_system, device, timeout=1.0).with_changes(
+            step=default_system.step)
         result = Simulation(spec, mode="fmu").run(tmp_path, progress=False)
     finally:
         err = stop_cli_emulator(process)
@@ -71,7 +73,7 @@ def test_link_loss_ends_the_run_with_every_step_before_it_on_disk(default_system
     process, device = start_cli_emulator("--vanish-after", "300")
     try:
         spec = swap_in_proxy(default_system, device, timeout=0.05,
-                             max_link_errors=3).with_changes(decimation=1)
+                             max_link_errors=3).with_changes(decimation=1, step=default_system.step)
         with pytest.raises(SimulationError) as caught:
             Simulation(spec, mode="fmu").run(tmp_path, progress=False)
         time.sleep(2 * WATCHDOG_S)  # the host is gone: only the rig's watchdog can make it safe
@@ -84,3 +86,17 @@ def test_link_loss_ends_the_run_with_every_step_before_it_on_disk(default_system
     assert caught.value.time == pytest.approx(rows["time"][-1])
     assert 250 * spec.step < rows["time"][-1] < 320 * spec.step
     assert "outputs safe" in err
+
+
+def test_default_hil_step_is_a_serial_exchange_and_the_loop_still_holds_the_speed(
+        default_system, tmp_path) -> None:
+    spec = swap_in_proxy(default_system, "/dev/null")
+    assert spec.step == pytest.approx(0.01)  # 100 Hz: one 5.4 ms exchange at 115200 baud a step
+    process, device = start_cli_emulator()
+    try:
+        spec = swap_in_proxy(default_system, device, timeout=1.0).with_changes(stop_time=1.0)
+        result = Simulation(spec, mode="fmu").run(tmp_path, progress=False)
+    finally:
+        err = stop_cli_emulator(process)
+    speed = read_results(result.csv)[0]["rig.hall_speed_rpm"]
+    assert abs(speed[-20:].mean() - 450.0) < 0.02 * 450.0 and "outputs safe" in err

@@ -27,6 +27,7 @@ from ccpp_cosim.hw.link import Link
 from ccpp_cosim.hw.plant import PlantCommand, PlantReading
 from ccpp_cosim.hw.protocol import (Command, FaultFlag, Hello, MsgType, Nack, NackCode,
                                     HALL_RPM_LSB, V_POT_LSB)
+from ccpp_cosim.hw.plant import StandInPlant
 from ccpp_cosim.hw.proxy import HardwareProxy, LinkError, RigFault
 from ccpp_cosim.hw.states import RigState
 from ccpp_cosim.model import ModelError
@@ -39,24 +40,8 @@ POT_0 = 1.0                 # V
 DT = 0.01                   # s
 
 
-class LagPlant:
-    """Stand-in rig: speed is a first-order lag of K·v_ref (signed, when enabled), each
-    potentiometer integrates its actuator's pulses. Exact for inputs held over a step."""
-
-    def reset(self) -> PlantReading:
-        self.speed = 0.0
-        self.pots = [POT_0, POT_0, POT_0]
-        return self._reading()
-
-    def _reading(self) -> PlantReading:
-        return PlantReading(self.speed, tuple(self.pots))
-
-    def advance(self, command: PlantCommand, dt: float) -> PlantReading:
-        target = GAIN_RPM_PER_V * command.v_ref * command.direction if command.enable else 0.0
-        self.speed = target + (self.speed - target) * math.exp(-dt / TAU)
-        for j in range(3):
-            self.pots[j] += POT_V_PER_PULSE * command.pulse_rates[j] * command.directions[j] * dt
-        return self._reading()
+def LagPlant() -> StandInPlant:
+    return StandInPlant(GAIN_RPM_PER_V, TAU, POT_V_PER_PULSE, POT_0)
 
 
 def speed_exact(v_ref: float, t: float) -> float:

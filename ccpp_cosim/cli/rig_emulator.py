@@ -43,6 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--system", default=None,
                         help="system file or built-in name whose [hil] components are the plant "
                              "(default: the default system)")
+    parser.add_argument("--stand-in", action="store_true",
+                        help="serve a closed-form stand-in plant (a speed lag, integrating pots) "
+                             "that takes next to no time: for link tests and benchmarks")
     parser.add_argument("--plant-mode", type=int, choices=(0, 1, 2), default=None,
                         help="override the motor model: 0 switching, 1 average, 2 first-order "
                              "(default: as the system file says)")
@@ -64,9 +67,9 @@ def fault_plan(args: argparse.Namespace) -> FaultPlan:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ccpp_cosim.hw.plant import project_plant
+    from ccpp_cosim.hw.plant import StandInPlant, project_plant
     try:
-        plant = project_plant(args.plant_mode, args.system)
+        plant = StandInPlant() if args.stand_in else project_plant(args.plant_mode, args.system)
     except ValueError as error:
         print(f"rig-emulator: {error}", file=sys.stderr)
         return 2
@@ -79,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
                            faults=fault_plan(args), baudrate=args.baud or None,
                            watchdog_s=args.watchdog)
     print(channel.device, flush=True)
-    print(f"rig emulator ({args.clock}, plant of {args.system or 'the default system'}) serving on "
+    what = "stand-in plant" if args.stand_in else f"plant of {args.system or 'the default system'}"
+    print(f"rig emulator ({args.clock}, {what}) serving on "
           f"{channel.device}; Ctrl-C stops", file=sys.stderr, flush=True)
     try:
         emulator.serve(duration=args.duration)

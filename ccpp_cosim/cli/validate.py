@@ -26,10 +26,11 @@ def run(args: argparse.Namespace) -> int:
 
     from ccpp_cosim.build import BuildError
 
-    files = fmu_files(args.fmus or [Path("out/fmus")])
+    places = args.fmus or [Path("out/fmus")]
+    files = fmu_files(places)
     missing = [str(f) for f in files if not f.is_file()]
     if not files or missing:
-        raise BuildError(f"no FMU at {', '.join(missing) or 'out/fmus'} "
+        raise BuildError(f"no FMU at {', '.join(missing or map(str, places))} "
                          "(run 'ccpp-cosim build' first)")
     failures = 0
     for fmu in files:

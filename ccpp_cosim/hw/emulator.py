@@ -341,6 +341,10 @@ class RigEmulator:
             self.watchdog_s = hello.watchdog_ms / 1000.0
         self.state = next_state(self.state, MsgType.HELLO)
         self._make_safe("hello")
+        if self.lockstep:  # an emulated run starts from the plant's initial state, as its twin does
+            self.reading = self.plant.reset()
+            self.plant_time = 0.0
+            self.last_step = None
         caps = Capability.LOCKSTEP if self.lockstep else Capability.NONE
         self._reply(MsgType.IDENTITY, frame, Identity(
             PROTOCOL_VERSION, self.state, caps, self.serial_number, self.rig_id,

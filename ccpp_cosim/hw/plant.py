@@ -8,6 +8,7 @@ closed-form stand-ins).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
@@ -49,6 +50,35 @@ class RigPlant(Protocol):
 
     def advance(self, command: PlantCommand, dt: float) -> PlantReading:
         """Advance by ``dt`` [s] with ``command`` held; returns the reading at the end."""
+
+
+class StandInPlant:
+    """A rig with closed-form physics and next to no computing time: the speed is a first-order
+    lag of ``gain_rpm_per_v``·v_ref (signed, when enabled), each potentiometer integrates its
+    actuator's pulses. Exact for inputs held over a step. For link tests and benchmarks, where the
+    plant must not stand for more than a firmware's response time."""
+
+    def __init__(self, gain_rpm_per_v: float = 300.0, time_constant: float = 0.1,
+                 pot_v_per_pulse: float = 1e-3, pot_start_v: float = 1.0) -> None:
+        self.gain_rpm_per_v, self.time_constant = gain_rpm_per_v, time_constant
+        self.pot_v_per_pulse, self.pot_start_v = pot_v_per_pulse, pot_start_v
+
+    def reset(self) -> PlantReading:
+        self.speed = 0.0
+        self.pots = [self.pot_start_v] * 3
+        return self._reading()
+
+    def _reading(self) -> PlantReading:
+        return PlantReading(self.speed, tuple(self.pots))
+
+    def advance(self, command: PlantCommand, dt: float) -> PlantReading:
+        target = (self.gain_rpm_per_v * command.v_ref * command.direction
+                  if command.enable else 0.0)
+        self.speed = target + (self.speed - target) * math.exp(-dt / self.time_constant)
+        for j in range(3):
+            self.pots[j] += (self.pot_v_per_pulse * command.pulse_rates[j]
+                             * command.directions[j] * dt)
+        return self._reading()
 
 
 class SystemRigPlant:

@@ -208,6 +208,17 @@ def remove_extractions() -> None:
 atexit.register(remove_extractions)
 
 
+def forget_fmu_resources() -> None:
+    """Drop unpacked FMUs' ``resources`` folders from ``sys.path``.
+
+    pythonfmu puts an FMU's ``resources`` first on ``sys.path`` at every instantiation, so later
+    imports in this process, and in processes started from it (sweep workers), would take the
+    FMU's bundled copies of ``ccpp_cosim`` and ``pythonfmu`` (which has no native binaries to
+    build FMUs with) instead of the installed ones. The FMU's own modules are imported by then.
+    """
+    sys.path[:] = [p for p in sys.path if not os.path.isfile(os.path.join(p, "slavemodule.txt"))]
+
+
 def exit_process(code: int) -> None:
     """End the process now, skipping native exit handlers, once FMU libraries were loaded.
 
@@ -300,13 +311,19 @@ class FmuComponent(Component):
         except Exception as error:
             self.close()
             raise SimulationError(name, 0.0, f"instantiation failed: {error}{self._log_tail()}") from None
+        finally:
+            forget_fmu_resources()
         self._instantiated = True
         self._raw = self.fmu._functions
         self._component = self.fmu.component
         self._time = 0.0
 
     def _log_tail(self) -> str:
-        lines = [line for line in self.log if not line.startswith("[OK]")]
+        """The FMU's last messages worth showing: not OK ones, and not pythonfmu's own echo of
+        a Python exception (its model message came first)."""
+        lines = [line for line in self.log if not line.startswith("[OK]")
+                 and "Fatal py exception encountered" not in line
+                 and line.split("] ", 1)[-1].strip() not in ("unknown error", "")]
         return (" — FMU log: " + " | ".join(lines[-3:])) if lines else ""
 
     def _call(self, what: str, time: float, function: Any, *args: Any) -> None:
@@ -333,7 +350,10 @@ class FmuComponent(Component):
         for name, value in values.items():
             var = self.variables.get(name)
             if var is None:
-                raise SimulationError(self.name, self._time, f"FMU has no variable {name!r}")
+                settable = sorted(v.name for v in self.variables.values()
+                                  if v.causality in ("parameter", "input"))
+                raise SimulationError(self.name, self._time, f"FMU has no variable {name!r} "
+                                      f"(parameters and inputs: {', '.join(settable)})")
             vr = [var.value_reference]
             setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
                       "Boolean": self.fmu.setBoolean, "String": self.fmu.setString}[var.type]

@@ -5,7 +5,9 @@ with their internal connections and puts one hardware-proxy component (``fmus/hw
 their place; every connection that crossed between the rig and the rest of the system now ends
 on the proxy's variable of the same name (the rig interface, docs/interface.md), so the
 controller and its connections do not change. Recorded signals and plots of replaced components
-are kept where the proxy has the same variable, dropped otherwise.
+are kept where the proxy has the same variable, dropped otherwise. ``[hil] step`` sets the
+communication step with the rig (a serial link exchanges a frame pair per step: at 115200 baud
+that takes 5.4 ms, so the default system runs the rig at 10 ms).
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ def swap_in_proxy(system: SystemSpec, port: str, **proxy_parameters: Any) -> Sys
                           parameters={**system.hil.parameters, **proxy_parameters, "port": port})
     return system.with_changes(
         name=f"{system.name}-hil",
+        step=system.hil.step or system.step,
         components=tuple(c for c in system.components if c.name not in members) + (proxy,),
         connections=tuple(connections),
         events=tuple(e for e in system.events if e.target[0] not in members),

@@ -81,6 +81,7 @@ class HilSpec:
 
     replaces: tuple[str, ...]
     parameters: dict[str, Scalar] = field(default_factory=dict)
+    step: float | None = None  # communication step with the rig [s]; default: the system's
 
 
 @dataclass(frozen=True)
@@ -290,10 +291,12 @@ def parse_system(data: dict[str, Any], path: Path | None = None) -> SystemSpec:
         for name in raw["replaces"]:
             if name not in names:
                 raise SystemFileError(path, "hil.replaces", f"no component {name!r}")
-        unknown = set(raw) - {"replaces", "parameters"}
+        unknown = set(raw) - {"replaces", "parameters", "step"}
         if unknown:
             raise SystemFileError(path, f"hil.{sorted(unknown)[0]}", "unknown key")
-        hil = HilSpec(tuple(raw["replaces"]), _table(raw.get("parameters", {}), path, "hil.parameters"))
+        hil_step = _positive(raw["step"], path, "hil.step") if "step" in raw else None
+        hil = HilSpec(tuple(raw["replaces"]), _table(raw.get("parameters", {}), path,
+                                                     "hil.parameters"), hil_step)
 
     return SystemSpec(
         name=str(system.get("name", path.stem if path else "system")),

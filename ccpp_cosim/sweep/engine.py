@@ -130,6 +130,9 @@ def dask_client(n_workers: int | None = None, scheduler: str | None = None) -> I
         n_workers = os.cpu_count() or 2
     if n_workers < 1:
         raise SweepFileError(None, "--workers", f"{n_workers!r} must be at least 1")
+    from ccpp_cosim.master.components import forget_fmu_resources
+
+    forget_fmu_resources()  # the workers inherit sys.path: not an FMU's bundled packages
     # A run that takes its worker process down (a crash in native FMU code) is tried once more
     # on a fresh worker, then recorded as failed, rather than killing four workers in turn.
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
