@@ -106,9 +106,16 @@ class Simulation:
             counts[var.type] += 1
             initial[var.type].append(value)
 
+        # With the recorded signals named, only the outputs that something uses are read each
+        # step (an FMU's get costs per value); without, every output is recorded and read.
+        needed: set[tuple[str, str]] | None = None
+        if system.outputs:
+            needed = {c.source for c in system.connections}
+            needed |= {tuple(signal.split(".", 1)) for signal in system.outputs}
         for name, component in self.components.items():
             for var in component.variables.values():
-                if var.causality == "output" and var.type in BUS_TYPES:
+                if (var.causality == "output" and var.type in BUS_TYPES
+                        and (needed is None or (name, var.name) in needed)):
                     allocate((name, var.name), var, _start_value(var))
         sources = {c.target: c.source for c in system.connections}
         for spec in system.components:
@@ -129,7 +136,7 @@ class Simulation:
             inputs = {kind: [] for kind in BUS_TYPES}
             outputs = {kind: [] for kind in BUS_TYPES}
             for var in component.variables.values():
-                if var.type in BUS_TYPES and var.causality in ("input", "output"):
+                if (name, var.name) in self.slot and var.causality in ("input", "output"):
                     (inputs if var.causality == "input" else outputs)[var.type].append(var)
             slots = lambda groups: {kind: np.array([self.slot[(name, v.name)][1]  # noqa: E731
                                                     for v in groups[kind]], dtype=np.intp)
