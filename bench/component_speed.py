@@ -31,6 +31,8 @@ from ccpp_cosim import systems
 from ccpp_cosim.master import Simulation, load_system
 from ccpp_cosim.master.spec import SystemSpec
 
+from system_speed import _timed  # noqa: E402  (same folder: the one timing wrapper)
+
 MODES = ("in-process", "fmu")
 
 
@@ -42,16 +44,6 @@ def default_system(stop_time: float, motor_mode: int, resolve_tolerance: float) 
     components = tuple(replace(c, parameters={**c.parameters, **changed[c.name]})
                        if c.name in changed else c for c in spec.components)
     return spec.with_changes(stop_time=stop_time, components=components)
-
-
-def _timed(method, bucket: dict[str, float], key: str):
-    def wrapper(*args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return method(*args, **kwargs)
-        finally:
-            bucket[key] += time.perf_counter() - start
-    return wrapper
 
 
 def timed_run(spec: SystemSpec, mode: str, out: Path) -> dict[str, float]:
