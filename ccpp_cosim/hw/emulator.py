@@ -283,6 +283,8 @@ class RigEmulator:
                 break
         with self._lock:
             self._make_safe("emulator stopped")
+            if self.state != RigState.FAULT:  # powered down: no host can be running it now
+                self.state = RigState.IDLE
 
     # ------------------------------------------------------------ rig behaviour
 
