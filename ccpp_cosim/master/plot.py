@@ -36,7 +36,7 @@ def plot_polar(csv_path: Path, pairs: Sequence[str], out_png: Path, title: str =
     """Vectors (x, y) of consecutive signal pairs, as magnitude against direction atan2(y, x);
     the first pair is drawn as a line, the others as markers (e.g. produced vs demanded)."""
     columns, units = _columns(csv_path, [pairs])
-    fig = plt.figure(figsize=(5.5, 5.5))
+    fig = plt.figure(figsize=(5.5, 6.3))
     ax = fig.add_subplot(projection="polar")
     for k in range(0, len(pairs), 2):
         x, y = columns[pairs[k]], columns[pairs[k + 1]]
@@ -44,7 +44,7 @@ def plot_polar(csv_path: Path, pairs: Sequence[str], out_png: Path, title: str =
         ax.plot(np.arctan2(y[keep], x[keep]), np.hypot(x, y)[keep], "-" if k == 0 else "o",
                 label=f"({pairs[k]}, {pairs[k + 1]})", markersize=5, linewidth=1.2)
     ax.set_title(title or f"magnitude [{units[pairs[0]] or '1'}] against direction")
-    ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.14), fontsize="small")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), fontsize="small")
     return _save(fig, out_png)
 
 
