@@ -20,8 +20,10 @@ lies in [φ0, π/2) where f(π/2⁻) > 0; otherwise in (−π/2, φ0] where f(�
 is therefore guaranteed, and Brent's method (compiled, station by station) converges at every
 operating point: hover, climb, windmilling, negative pitch, reverse thrust. Where QPROP's stall
 drag jumps (CD gains 2 sin²α at stall onset) the residual is discontinuous and may have no root;
-the bracket then closes on the jump. A previous solution, when given, is tried first in a narrow
-bracket round it (the co-simulation case: the speed changes a little every step).
+the bracket then closes on the jump. A previous solution, when given, is tried first in narrow
+brackets round it (the co-simulation case: the speed changes a little every step), the first no
+wider than the convergence width, so a root that has not moved costs two residual evaluations
+instead of a Brent search; a sign change is still required before any root is accepted.
 
 Negative shaft speed is mapped onto positive speed by the reflection t → −t of the section
 frame: a section at pitch θ turning backwards is the same section, met trailing edge first, at
@@ -43,6 +45,7 @@ PHI_EDGE = 1e-6          # distance of the bracket's outer end from ±π/2 [rad]
 PHI_TOLERANCE = 1e-12    # bracket width at convergence [rad]
 MAX_ITERATIONS = 100
 WARM_BRACKET = 2e-4      # half-width of the bracket tried round a previous solution [rad]
+PREDICTION_MARGIN = 0.05  # half-width of the bracket round a secant prediction, per step [1]
 STILL_SECTION_SPEED = 1e-9   # |Ωr| below this [m/s]: no rotation, no induction
 
 
@@ -118,15 +121,10 @@ def _solve_stations(omega: float, v_axial: float, r: np.ndarray, chord: np.ndarr
             a, b = phi0, 0.5 * math.pi - PHI_EDGE
         else:
             a, b = -0.5 * math.pi + PHI_EDGE, phi0
-        guess = phi_guess[k]
-        if a + WARM_BRACKET < guess < b - WARM_BRACKET:
-            # A previous solution nearby: try a narrow bracket round it first.
-            lo, hi = guess - WARM_BRACKET, guess + WARM_BRACKET
-            f_lo = _residual(lo, *args)
-            f_hi = _residual(hi, *args)
-            if f_lo * f_hi <= 0.0:
-                phi_out[k] = _brent(lo, hi, f_lo, f_hi, args)
-                continue
+        root = _warm_root(a, b, phi_guess[k], args)
+        if not math.isnan(root):
+            phi_out[k] = root
+            continue
         # f(φ0) = −N_b·f_x(φ0): the momentum term vanishes with the induced velocity.
         f_zero = -n_blades * thrust0
         if thrust0 > 0.0:
@@ -137,6 +135,52 @@ def _solve_stations(omega: float, v_axial: float, r: np.ndarray, chord: np.ndarr
             continue
         phi_out[k] = _brent(a, b, fa, fb, args)
     return phi_out
+
+
+@njit(cache=True)
+def _warm_root(a: float, b: float, guess: float, args: tuple) -> float:
+    """The root in brackets round a previous solution ``guess`` inside (a, b), narrowest first
+    (nan if none holds a sign change). The first is no wider than Brent's convergence width,
+    so an unchanged root costs two residuals; failing that, the secant through those two points
+    predicts the root and brackets round the prediction are tried (as narrow, then a fraction
+    PREDICTION_MARGIN of the predicted move wider), then ±WARM_BRACKET round ``guess``. Every
+    root returned is bracketed to PHI_TOLERANCE (see :func:`_bracketed_root`)."""
+    if not a < guess < b:            # also rejects a nan guess (no previous solution)
+        return math.nan
+    half = 0.25 * PHI_TOLERANCE
+    lo, hi = guess - half, guess + half
+    if not (a < lo and hi < b):
+        return math.nan
+    f_lo, f_hi = _residual(lo, *args), _residual(hi, *args)
+    if f_lo * f_hi <= 0.0:
+        return _bracketed_root(lo, hi, f_lo, f_hi, args)
+    if f_hi != f_lo:
+        predicted = guess - 0.5 * (f_lo + f_hi) * (hi - lo) / (f_hi - f_lo)
+        for width in (half, PREDICTION_MARGIN * abs(predicted - guess) + half):
+            lo, hi = predicted - width, predicted + width
+            if a < lo and hi < b:
+                f_lo, f_hi = _residual(lo, *args), _residual(hi, *args)
+                if f_lo * f_hi <= 0.0:
+                    return _bracketed_root(lo, hi, f_lo, f_hi, args)
+    lo, hi = guess - WARM_BRACKET, guess + WARM_BRACKET
+    if a < lo and hi < b:
+        f_lo, f_hi = _residual(lo, *args), _residual(hi, *args)
+        if f_lo * f_hi <= 0.0:
+            return _bracketed_root(lo, hi, f_lo, f_hi, args)
+    return math.nan
+
+
+@njit(cache=True)
+def _bracketed_root(lo: float, hi: float, f_lo: float, f_hi: float, args: tuple) -> float:
+    """The root in [lo, hi] (f_lo·f_hi ≤ 0). A bracket already narrower than Brent's convergence
+    width would end Brent's method at once on an end point, up to PHI_TOLERANCE/2 from the
+    root: the linear interpolation in it is used instead (exact to the residual's rounding,
+    as Brent's own last interpolation steps from a wide bracket usually are)."""
+    if hi - lo > PHI_TOLERANCE:
+        return _brent(lo, hi, f_lo, f_hi, args)
+    if f_lo == f_hi:                 # both 0
+        return lo
+    return min(max(lo - f_lo * (hi - lo) / (f_hi - f_lo), lo), hi)
 
 
 @njit(cache=True)

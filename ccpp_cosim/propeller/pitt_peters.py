@@ -79,15 +79,22 @@ Pair = tuple[float, float]
 Matrix2 = tuple[float, float, float, float]
 
 
+def gain_coefficients(rotor: Rotor, v_axial: float, v0: float) -> Pair:
+    """(mass-flow term [m/s], amplitude factor [1]) of K_h = term + factor·√(v_cos² + v_sin²)
+    for mean inflow ``v0`` [m/s] (see the module docstring)."""
+    hub_ratio = rotor.hub_radius / rotor.radius
+    mass_flow = abs(v_axial + v0) + abs(v0)
+    return (0.5 * mass_flow * (1.0 - hub_ratio ** 4),
+            16.0 / (15.0 * math.pi) * (1.0 - hub_ratio ** 5))
+
+
 def harmonic_gain(rotor: Rotor, v_axial: float, v0: float, harmonics: Pair) -> float:
     """K_h [m/s]: the first-harmonic momentum gain (see the module docstring) for mean inflow
     ``v0`` [m/s] and harmonic amplitudes ``harmonics`` = (v_cos, v_sin) [m/s]."""
-    hub_ratio = rotor.hub_radius / rotor.radius
-    mass_flow = abs(v_axial + v0) + abs(v0)
+    mass_flow_gain, amplitude_gain = gain_coefficients(rotor, v_axial, v0)
     # √(a² + b²) rather than math.hypot: the compiled solve repeats it bit for bit.
     amplitude = math.sqrt(harmonics[0] * harmonics[0] + harmonics[1] * harmonics[1])
-    return (0.5 * mass_flow * (1.0 - hub_ratio ** 4)
-            + 16.0 / (15.0 * math.pi) * (1.0 - hub_ratio ** 5) * amplitude)
+    return mass_flow_gain + amplitude_gain * amplitude
 
 
 def harmonic_forcing(rotor: Rotor, loads: Loads) -> Pair:
@@ -99,12 +106,60 @@ def harmonic_forcing(rotor: Rotor, loads: Loads) -> Pair:
 @dataclass(frozen=True)
 class HarmonicSolution:
     """Steady first-harmonic inflow: ``x`` = (v_cos, v_sin) [m/s], the revolution-averaged
-    ``loads`` at that inflow, and the Jacobian of the harmonic residual [1] (reusable as the
-    next solve's starting Jacobian)."""
+    ``loads`` at that inflow, and the Jacobian of the normalised forcing (M_c, M_s)/(ρπR³)
+    with respect to x [m/s] (reusable as the next solve's starting Jacobian)."""
 
     x: Pair
     loads: Loads
     jacobian: Matrix2
+
+
+# Status of a quasi-Newton step (_newton_step).
+_STEP, _CONVERGED, _SINGULAR, _SOLVED = range(4)
+
+
+@njit(cache=True)
+def _newton_step(forcing_jacobian: Matrix2, f0: float, f1: float, x0: float, x1: float,
+                 mass_flow_gain: float, amplitude_gain: float) -> tuple:
+    """(d1, d2, status): the quasi-Newton step on the harmonic residual g(x) = F(x) − K_h(x)·x
+    at x = (x0, x1) with forcing F = (f0, f1). The Jacobian is the (approximate)
+    ``forcing_jacobian`` minus that of K_h(x)·x, which is known in closed form:
+    K_h δ_ij + amplitude_gain·x_i x_j/|x|. Status _SOLVED: g is exactly 0; _CONVERGED: the step
+    is within HARMONIC_TOLERANCE of x + step; _SINGULAR: nothing to improve."""
+    amplitude = math.sqrt(x0 * x0 + x1 * x1)
+    gain = mass_flow_gain + amplitude_gain * amplitude
+    g0, g1 = f0 - gain * x0, f1 - gain * x1
+    if g0 == 0.0 and g1 == 0.0:
+        return 0.0, 0.0, _SOLVED
+    if amplitude > 0.0:
+        slope = amplitude_gain / amplitude
+        k11, k12, k22 = gain + slope * x0 * x0, slope * x0 * x1, gain + slope * x1 * x1
+    else:
+        k11, k12, k22 = gain, 0.0, gain
+    j11, j12 = forcing_jacobian[0] - k11, forcing_jacobian[1] - k12
+    j21, j22 = forcing_jacobian[2] - k12, forcing_jacobian[3] - k22
+    det = j11 * j22 - j12 * j21
+    if det == 0.0 or not math.isfinite(det):
+        return 0.0, 0.0, _SINGULAR
+    d1 = (-j22 * g0 + j12 * g1) / det
+    d2 = (-j11 * g1 + j21 * g0) / det
+    size = max(abs(x0 + d1), abs(x1 + d2), 1e-12)
+    if max(abs(d1), abs(d2)) <= HARMONIC_TOLERANCE * size:
+        return d1, d2, _CONVERGED
+    return d1, d2, _STEP
+
+
+@njit(cache=True)
+def _broyden_update(jacobian: Matrix2, d1: float, d2: float, f0: float, f1: float,
+                    n0: float, n1: float) -> Matrix2:
+    """Broyden's rank-one update of the forcing Jacobian: the secant slope along the step
+    (d1, d2) that took the forcing from (f0, f1) to (n0, n1)."""
+    j11, j12, j21, j22 = jacobian
+    e1 = n0 - f0 - (j11 * d1 + j12 * d2)
+    e2 = n1 - f1 - (j21 * d1 + j22 * d2)
+    norm = d1 * d1 + d2 * d2
+    return (j11 + e1 * d1 / norm, j12 + e1 * d2 / norm,
+            j21 + e2 * d1 / norm, j22 + e2 * d2 / norm)
 
 
 def steady_harmonics(rotor: Rotor, v_axial: float, eq: Equilibrium,
@@ -113,62 +168,45 @@ def steady_harmonics(rotor: Rotor, v_axial: float, eq: Equilibrium,
     """Solve M_c/(ρπR³) = K_h v_cos, M_s/(ρπR³) = K_h v_sin for x = (v_cos, v_sin) [m/s].
 
     ``averaged(x)`` returns the revolution-averaged loads for harmonic inflow x. Quasi-Newton:
-    a finite-difference Jacobian (or the ``jacobian`` of a previous solve, started from its
-    ``guess``) improved by Broyden updates; the dependence is nearly linear, so a warm start
-    converges in one or two evaluations. The returned loads belong to the returned x. (Plain
-    floats: at 2×2, numpy's call overhead would cost more than the arithmetic.)
+    the forcing's Jacobian by finite differences (or the ``jacobian`` of a previous solve,
+    started from its ``guess``), improved by Broyden updates, and the gain term's Jacobian
+    exactly (:func:`_newton_step`); the dependence is nearly linear, so a warm start converges
+    in a few evaluations. The returned loads belong to the returned x. (Plain floats: at 2×2,
+    numpy's call overhead would cost more than the arithmetic.)
     """
+    mass_flow_gain, amplitude_gain = gain_coefficients(rotor, v_axial, eq.v_mean)
     x = (0.0, 0.0) if guess is None else (float(guess[0]), float(guess[1]))
-
-    def residual(x: Pair, loads: Loads) -> Pair:
-        forcing = harmonic_forcing(rotor, loads)
-        gain = harmonic_gain(rotor, v_axial, eq.v_mean, x)
-        return forcing[0] - gain * x[0], forcing[1] - gain * x[1]
-
     loads = averaged(x)
-    g = residual(x, loads)
-    if g == (0.0, 0.0):
-        return HarmonicSolution(x, loads, (1.0, 0.0, 0.0, 1.0) if jacobian is None else jacobian)
+    f = harmonic_forcing(rotor, loads)
     if jacobian is None:
-        jacobian = _finite_difference_jacobian(rotor, averaged, residual, x, g)
+        if _newton_step(_NO_MATRIX, *f, *x, mass_flow_gain, amplitude_gain)[2] == _SOLVED:
+            return HarmonicSolution(x, loads, _NO_MATRIX)
+        jacobian = _finite_difference_jacobian(rotor, averaged, x, f)
     for _ in range(MAX_NEWTON):
-        j11, j12, j21, j22 = jacobian
-        det = j11 * j22 - j12 * j21
-        if det == 0.0 or not math.isfinite(det):
-            break    # no sensitivity to the harmonics: nothing to improve
-        d1 = (-j22 * g[0] + j12 * g[1]) / det
-        d2 = (-j11 * g[1] + j21 * g[0]) / det
-        size = max(abs(x[0] + d1), abs(x[1] + d2), 1e-12)
-        if max(abs(d1), abs(d2)) <= HARMONIC_TOLERANCE * size:
+        d1, d2, status = _newton_step(jacobian, *f, *x, mass_flow_gain, amplitude_gain)
+        if status != _STEP:
             break
         x = (x[0] + d1, x[1] + d2)
         loads = averaged(x)
-        g_new = residual(x, loads)
-        # Broyden's rank-one update: the secant slope along the step just taken.
-        e1 = g_new[0] - g[0] - (j11 * d1 + j12 * d2)
-        e2 = g_new[1] - g[1] - (j21 * d1 + j22 * d2)
-        norm = d1 * d1 + d2 * d2
-        jacobian = (j11 + e1 * d1 / norm, j12 + e1 * d2 / norm,
-                    j21 + e2 * d1 / norm, j22 + e2 * d2 / norm)
-        g = g_new
+        f_new = harmonic_forcing(rotor, loads)
+        jacobian = _broyden_update(jacobian, d1, d2, *f, *f_new)
+        f = f_new
     return HarmonicSolution(x, loads, jacobian)
 
 
 @njit(cache=True)
-def _revolution_residual(x0: float, x1: float, omega: float, v_axial: float, collective: float,
-                         cyclic1: float, cyclic2: float, azimuth: np.ndarray, r: np.ndarray,
-                         chord: np.ndarray, twist: np.ndarray, radius: float, v_b: np.ndarray,
-                         density: float, viscosity: float, speed_of_sound: float,
-                         airfoil: np.ndarray, load_scale: float, moment_scale: float,
-                         mass_flow_gain: float, amplitude_gain: float) -> tuple:
-    """Revolution-averaged loads (thrust … moment_z) at harmonic inflow (x0, x1) and the harmonic
-    residual there: the arithmetic of :func:`steady_harmonics` with
+def _revolution_forcing(x0: float, x1: float, omega: float, v_axial: float, collective: float,
+                        cyclic1: float, cyclic2: float, azimuth: np.ndarray, r: np.ndarray,
+                        chord: np.ndarray, twist: np.ndarray, radius: float, v_b: np.ndarray,
+                        density: float, viscosity: float, speed_of_sound: float,
+                        airfoil: np.ndarray, load_scale: float, moment_scale: float) -> tuple:
+    """Revolution-averaged loads (thrust … moment_z) at harmonic inflow (x0, x1) and the
+    normalised forcing there: the arithmetic of :func:`steady_harmonics` with
     :func:`ccpp_cosim.propeller.elements.revolution_loads`, operation for operation."""
     loads = load_scale * _sum_revolution(omega, v_axial, collective, cyclic1, cyclic2, azimuth,
                                          r, chord, twist, radius, v_b, x0, x1, density,
                                          viscosity, speed_of_sound, airfoil)
-    gain = mass_flow_gain + amplitude_gain * math.sqrt(x0 * x0 + x1 * x1)
-    return loads, -loads[5] / moment_scale - gain * x0, loads[4] / moment_scale - gain * x1
+    return loads, -loads[5] / moment_scale, loads[4] / moment_scale
 
 
 @njit(cache=True)
@@ -178,45 +216,32 @@ def _steady_harmonics_revolution(omega: float, v_axial: float, collective: float
                                  radius: float, v_b: np.ndarray, density: float,
                                  viscosity: float, speed_of_sound: float, airfoil: np.ndarray,
                                  load_scale: float, moment_scale: float, mass_flow_gain: float,
-                                 amplitude_gain: float, has_guess: bool, guess: np.ndarray,
-                                 has_jacobian: bool, jacobian: np.ndarray,
+                                 amplitude_gain: float, has_guess: bool, guess: Pair,
+                                 has_jacobian: bool, jacobian: Matrix2,
                                  fd_floor: float) -> tuple:
     """:func:`steady_harmonics` for the revolution average, compiled. ``guess`` (v_cos, v_sin)
     and ``jacobian`` (a11, a12, a21, a22) are used when their flags say so. Returns
-    (v_cos, v_sin, loads (6), jacobian (4))."""
+    (v_cos, v_sin, loads (6), forcing jacobian (4))."""
     args = (omega, v_axial, collective, cyclic1, cyclic2, azimuth, r, chord, twist, radius,
-            v_b, density, viscosity, speed_of_sound, airfoil, load_scale, moment_scale,
-            mass_flow_gain, amplitude_gain)
+            v_b, density, viscosity, speed_of_sound, airfoil, load_scale, moment_scale)
     x0, x1 = (guess[0], guess[1]) if has_guess else (0.0, 0.0)
-    loads, g0, g1 = _revolution_residual(x0, x1, *args)
-    jac = jacobian.copy()
-    if g0 == 0.0 and g1 == 0.0:
-        if not has_jacobian:
-            jac[:] = (1.0, 0.0, 0.0, 1.0)
-        return x0, x1, loads, jac
+    loads, f0, f1 = _revolution_forcing(x0, x1, *args)
+    jac = jacobian
     if not has_jacobian:
+        if _newton_step(jac, f0, f1, x0, x1, mass_flow_gain, amplitude_gain)[2] == _SOLVED:
+            return x0, x1, loads, jac
         step = 1e-6 * max(abs(x0), abs(x1), fd_floor)
-        _, f0, f1 = _revolution_residual(x0 + step, x1, *args)
-        _, h0, h1 = _revolution_residual(x0, x1 + step, *args)
-        jac[:] = ((f0 - g0) / step, (h0 - g0) / step, (f1 - g1) / step, (h1 - g1) / step)
+        _, a0, a1 = _revolution_forcing(x0 + step, x1, *args)
+        _, b0, b1 = _revolution_forcing(x0, x1 + step, *args)
+        jac = ((a0 - f0) / step, (b0 - f0) / step, (a1 - f1) / step, (b1 - f1) / step)
     for _ in range(MAX_NEWTON):
-        j11, j12, j21, j22 = jac[0], jac[1], jac[2], jac[3]
-        det = j11 * j22 - j12 * j21
-        if det == 0.0 or not math.isfinite(det):
-            break
-        d1 = (-j22 * g0 + j12 * g1) / det
-        d2 = (-j11 * g1 + j21 * g0) / det
-        size = max(abs(x0 + d1), abs(x1 + d2), 1e-12)
-        if max(abs(d1), abs(d2)) <= HARMONIC_TOLERANCE * size:
+        d1, d2, status = _newton_step(jac, f0, f1, x0, x1, mass_flow_gain, amplitude_gain)
+        if status != _STEP:
             break
         x0, x1 = x0 + d1, x1 + d2
-        loads, n0, n1 = _revolution_residual(x0, x1, *args)
-        e1 = n0 - g0 - (j11 * d1 + j12 * d2)
-        e2 = n1 - g1 - (j21 * d1 + j22 * d2)
-        norm = d1 * d1 + d2 * d2
-        jac[:] = (j11 + e1 * d1 / norm, j12 + e1 * d2 / norm,
-                  j21 + e2 * d1 / norm, j22 + e2 * d2 / norm)
-        g0, g1 = n0, n1
+        loads, n0, n1 = _revolution_forcing(x0, x1, *args)
+        jac = _broyden_update(jac, d1, d2, f0, f1, n0, n1)
+        f0, f1 = n0, n1
     return x0, x1, loads, jac
 
 
@@ -228,39 +253,34 @@ def steady_harmonics_revolution(rotor: Rotor, omega: float, v_axial: float, coll
     :func:`ccpp_cosim.propeller.elements.revolution_loads` at settings [rad], in one compiled
     call (the same arithmetic, so the same result: the per-step solve of the co-simulation)."""
     medium = rotor.medium
-    hub_ratio = rotor.hub_radius / rotor.radius
-    mass_flow = abs(v_axial + eq.v_mean) + abs(eq.v_mean)
+    mass_flow_gain, amplitude_gain = gain_coefficients(rotor, v_axial, eq.v_mean)
     x0, x1, loads, jac = _steady_harmonics_revolution(
         float(omega), float(v_axial), float(collective), float(cyclic1), float(cyclic2),
         rotor.azimuth_grid, rotor.r, rotor.chord_at, rotor.twist_at, rotor.radius, eq.v_b,
         medium.density, medium.viscosity, medium.speed_of_sound, rotor.airfoil_params,
         rotor.n_blades / rotor.n_azimuth * rotor.dr,
-        rotor.medium.density * math.pi * rotor.radius ** 3,
-        0.5 * mass_flow * (1.0 - hub_ratio ** 4),
-        16.0 / (15.0 * math.pi) * (1.0 - hub_ratio ** 5),
-        guess is not None, np.array(_NO_PAIR if guess is None else guess, dtype=float),
-        jacobian is not None, np.array(_NO_MATRIX if jacobian is None else jacobian, dtype=float),
+        rotor.medium.density * math.pi * rotor.radius ** 3, mass_flow_gain, amplitude_gain,
+        guess is not None, _NO_PAIR if guess is None else (float(guess[0]), float(guess[1])),
+        jacobian is not None, _NO_MATRIX if jacobian is None else tuple(map(float, jacobian)),
         1e-3 * rotor.radius)
     thrust, force_y, force_z, torque, moment_y, moment_z = loads.tolist()
     return HarmonicSolution((x0, x1), Loads(thrust, force_y, force_z, torque, moment_y,
-                                            moment_z, torque * float(omega)),
-                            tuple(jac.tolist()))
+                                            moment_z, torque * float(omega)), jac)
 
 
 _NO_PAIR = (0.0, 0.0)
-_NO_MATRIX = (1.0, 0.0, 0.0, 1.0)
+#: No forcing Jacobian known (the first solve's, when its guess solves exactly).
+_NO_MATRIX = (0.0, 0.0, 0.0, 0.0)
 
 
-def _finite_difference_jacobian(rotor: Rotor, averaged: Callable[[Pair], Loads],
-                                residual: Callable[[Pair, Loads], Pair], x: Pair,
-                                g: Pair) -> Matrix2:
+def _finite_difference_jacobian(rotor: Rotor, averaged: Callable[[Pair], Loads], x: Pair,
+                                f: Pair) -> Matrix2:
+    """The forcing's Jacobian by forward differences from ``f``, the forcing at ``x``."""
     step = 1e-6 * max(abs(x[0]), abs(x[1]), 1e-3 * rotor.radius)
-    shifted = (x[0] + step, x[1])
-    g1 = residual(shifted, averaged(shifted))
-    shifted = (x[0], x[1] + step)
-    g2 = residual(shifted, averaged(shifted))
-    return ((g1[0] - g[0]) / step, (g2[0] - g[0]) / step,
-            (g1[1] - g[1]) / step, (g2[1] - g[1]) / step)
+    f1 = harmonic_forcing(rotor, averaged((x[0] + step, x[1])))
+    f2 = harmonic_forcing(rotor, averaged((x[0], x[1] + step)))
+    return ((f1[0] - f[0]) / step, (f2[0] - f[0]) / step,
+            (f1[1] - f[1]) / step, (f2[1] - f[1]) / step)
 
 
 def thrust_slope(rotor: Rotor, omega: float) -> float:

@@ -1,0 +1,124 @@
+"""The propeller's warm-started solves (narrow φ brackets, quasi-Newton harmonics with the exact
+gain Jacobian) land on the same solution as cold solves, within the solver tolerances.
+
+Truth here is a cold solve: the full CCBlade-style bracket for every station (no previous φ) and
+a finite-difference start for the harmonics (no previous solution), which the warm paths must
+reproduce to PHI_TOLERANCE and HARMONIC_TOLERANCE, and the steady harmonic residual
+M/(ρπR³) − K_h v, which must vanish at the solution.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ccpp_cosim import systems
+from ccpp_cosim.master import Simulation, load_system
+from ccpp_cosim.propeller import pitt_peters
+from ccpp_cosim.propeller.elements import revolution_loads
+from ccpp_cosim.propeller.geometry import PRESETS
+from ccpp_cosim.propeller.inflow import PHI_TOLERANCE, InflowState, solve_phi
+from ccpp_cosim.propeller.model import LOAD_NAMES, Propeller
+
+OUTPUT_TOLERANCE = 1e-8     # relative, the brief's bound for warm against cold solves
+INPUT_NAMES = ("omega", "shaft_angle", "v_axial", "blade_pitch_1", "blade_pitch_2",
+               "blade_pitch_3", "blade_pitch_4")
+
+
+@pytest.mark.parametrize("v_axial", [0.0, 0.6, -0.4])
+@pytest.mark.parametrize("relative_change", [0.0, 1e-12, 1e-9, 1e-6, 3e-3])
+def test_warm_phi_equals_the_cold_bracketed_root(v_axial: float,
+                                                 relative_change: float) -> None:
+    """A previous φ that is exact, slightly or clearly off (speed creeping by
+    ``relative_change`` per step): the warm solve finds the cold solve's root."""
+    rotor = PRESETS[0]()
+    for collective_deg in (1e-2, 8.0, 25.0, -12.0):
+        pitch = math.radians(collective_deg) + rotor.twist_at
+        previous = solve_phi(rotor, 47.0, v_axial, pitch)
+        omega = 47.0 * (1.0 + relative_change)
+        warm = solve_phi(rotor, omega, v_axial, pitch, previous)
+        cold = solve_phi(rotor, omega, v_axial, pitch)
+        assert np.max(np.abs(warm - cold)) <= 2.0 * PHI_TOLERANCE, collective_deg
+
+
+def _harmonic_residual(rotor, omega, v_axial, settings, eq, x) -> float:
+    """|M/(ρπR³) − K_h v| at x, relative to K_h |x| (0 at the steady harmonics)."""
+    averaged = revolution_loads(rotor, omega, v_axial, *settings, InflowState(eq.v_b, *x))
+    forcing = pitt_peters.harmonic_forcing(rotor, averaged)
+    gain = pitt_peters.harmonic_gain(rotor, v_axial, eq.v_mean, x)
+    return (max(abs(forcing[0] - gain * x[0]), abs(forcing[1] - gain * x[1]))
+            / (gain * max(abs(x[0]), abs(x[1]))))
+
+
+def test_warm_harmonics_equal_cold_ones_along_a_creeping_operating_point() -> None:
+    rotor = PRESETS[0]()
+    previous_eq = previous = None
+    for k in range(120):
+        omega = 30.0 + 0.15 * k                       # spin-up: 0.5 % per step
+        settings = tuple(math.radians(v) for v in (10.0 + 0.05 * k, 6.0 - 0.03 * k, 4.0))
+        eq = pitt_peters.equilibrium(rotor, omega, 0.2, settings[0], previous_eq)
+        warm = pitt_peters.steady_harmonics_revolution(
+            rotor, omega, 0.2, *settings, eq, None if previous is None else previous.x,
+            None if previous is None else previous.jacobian)
+        cold = pitt_peters.steady_harmonics_revolution(rotor, omega, 0.2, *settings, eq)
+        size = max(map(abs, cold.x))
+        difference = max(abs(a - b) for a, b in zip(warm.x, cold.x))
+        assert difference <= 10.0 * pitt_peters.HARMONIC_TOLERANCE * size, k
+        assert _harmonic_residual(rotor, omega, 0.2, settings, eq, warm.x) < 1e-7
+        previous_eq, previous = eq, warm
+
+
+def _closed_loop_inputs(stop_time: float) -> list[dict[str, float]]:
+    """The propeller's inputs at every step of the default CCPP system run in process
+    (spin-up, then the pitch step at 1 s)."""
+    spec = load_system(systems.available()[systems.DEFAULT_SYSTEM]).with_changes(
+        stop_time=stop_time)
+    simulation = Simulation(spec, mode="in-process")
+    model = simulation.components["propeller"].model
+    recorded: list[dict[str, float]] = []
+    step = model.step
+
+    def recording_step(t: float, dt: float) -> None:
+        recorded.append({name: getattr(model, name) for name in INPUT_NAMES})
+        step(t, dt)
+
+    model.step = recording_step
+    with tempfile.TemporaryDirectory() as tmp:
+        simulation.run(Path(tmp), progress=False)
+    return recorded
+
+
+def _outputs(model: Propeller) -> dict[str, float]:
+    names = (*LOAD_NAMES, *(f"{n}_mean" for n in LOAD_NAMES), "v_induced_mean",
+             "v_induced_cos", "v_induced_sin")
+    return {name: getattr(model, name) for name in names}
+
+
+def test_closed_loop_outputs_equal_cold_solves_at_the_same_inputs() -> None:
+    """Over the default system's closed loop the warm-started model (stepped through the
+    recorded inputs) gives, step by step, what a freshly initialised model gives."""
+    inputs = _closed_loop_inputs(1.3)
+    model = Propeller(rotor=0, pitch_input=0)
+    model.initialize(0.0)
+    warm, cold = [], []
+    for k, values in enumerate(inputs):
+        for name, value in values.items():
+            setattr(model, name, value)
+        model.step(k * 1e-3, 1e-3)
+        if k % 13 == 0 or 1000 <= k < 1030:       # spin-up, settled, and the pitch step
+            fresh = Propeller(rotor=0, pitch_input=0, **values)
+            fresh.initialize(k * 1e-3)
+            warm.append(_outputs(model))
+            cold.append(_outputs(fresh))
+    assert max(abs(v["v_induced_cos"]) for v in cold) > 0.1      # the cyclic did act
+    harmonic_scale = max(math.hypot(v["v_induced_cos"], v["v_induced_sin"]) for v in cold)
+    for name in cold[0]:
+        scale = (harmonic_scale if name in ("v_induced_cos", "v_induced_sin")
+                 else max(abs(v[name]) for v in cold))
+        difference = max(abs(w[name] - c[name]) for w, c in zip(warm, cold))
+        assert difference <= OUTPUT_TOLERANCE * scale, (name, difference / scale)
+
