@@ -31,9 +31,8 @@ def run(args: argparse.Namespace) -> int:
             doc = (source.model_class.__doc__ or "").strip().split("\n")[0]
             print(f"  {name:12s} {source.model_identifier:22s} {doc}")
         print("Systems and scenarios (ccpp-cosim run NAME):")
-        for name, path in systems.available().items():
-            marker = " (default)" if name == systems.DEFAULT_SYSTEM else ""
-            print(f"  {name:24s} {systems.describe(path)}{marker}")
+        for line in systems.listing():
+            print(f"  {line}")
         return 0
     if args.target in sources:
         model = sources[args.target].model_class

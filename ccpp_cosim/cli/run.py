@@ -53,9 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from ccpp_cosim.master.spec import PlotSpec
 
     if args.list:
-        for name, path in systems.available().items():
-            marker = " (default)" if name == systems.DEFAULT_SYSTEM else ""
-            print(f"{name:24s} {systems.describe(path)}{marker}")
+        print("\n".join(systems.listing()))
         return 0
     if args.system and args.scenario:
         raise SystemFileError(None, "--scenario", "give a system or a scenario, not both")

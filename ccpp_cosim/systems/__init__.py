@@ -24,16 +24,21 @@ def describe(path: Path) -> str:
     return ""
 
 
+def listing() -> list[str]:
+    """One line per built-in system: name, description, and which is the default."""
+    return [f"{name:24s} {describe(path)}{' (default)' if name == DEFAULT_SYSTEM else ''}"
+            for name, path in available().items()]
+
+
 def resolve(name_or_path: str | None) -> Path:
     """A system file from a path, or a built-in system's name; None gives the default."""
     name = name_or_path or DEFAULT_SYSTEM
     candidate = Path(name)
     systems = available()
-    if candidate.suffix or candidate.is_file() or name not in systems:
-        if candidate.is_file():
-            return candidate
-        if candidate.suffix:
-            raise SystemFileError(candidate, "file", "no such file")
+    if candidate.is_file():
+        return candidate
+    if candidate.suffix:
+        raise SystemFileError(candidate, "file", "no such file")
     if name not in systems:
         raise SystemFileError(None, name, f"no such system file or built-in system "
                               f"(built-in: {', '.join(systems)})")
