@@ -54,10 +54,13 @@ class RunResult:
     status: str = "ok"
     message: str = ""
     pacing: dict[str, Any] = field(default_factory=dict)
+    start_time: float = 0.0
 
     @property
     def real_time_factor(self) -> float:
-        return (self.end_time - 0.0) / self.wall_time if self.wall_time > 0 else math.inf
+        """Simulated seconds per wall second."""
+        simulated = self.end_time - self.start_time
+        return simulated / self.wall_time if self.wall_time > 0 else math.inf
 
 
 def _start_value(var: VarInfo) -> float | int:
@@ -269,7 +272,7 @@ class Simulation:
         n_steps = self.n_steps
         writer = CsvResults(csv_path, self.recorded, self.recorded_units)
         result = RunResult(system.name, self.mode, self.algorithm, csv_path, 0,
-                           system.start_time, 0.0, self.recorded)
+                           system.start_time, 0.0, self.recorded, start_time=system.start_time)
         wall_start = _time.perf_counter()
         bar = tqdm(total=n_steps, unit="step", disable=not progress, mininterval=0.5,
                    desc=system.name, leave=False)
