@@ -24,12 +24,11 @@ import argparse
 import tempfile
 import time
 from collections import defaultdict
-from dataclasses import replace
 from pathlib import Path
 
 from ccpp_cosim import systems
 from ccpp_cosim.master import Simulation, load_system
-from ccpp_cosim.master.spec import SystemSpec
+from ccpp_cosim.master.spec import SystemSpec, apply_values
 
 from system_speed import _timed  # noqa: E402  (same folder: the one timing wrapper)
 
@@ -38,12 +37,10 @@ MODES = ("in-process", "fmu")
 
 def default_system(stop_time: float, motor_mode: int, resolve_tolerance: float) -> SystemSpec:
     spec = load_system(systems.available()[systems.DEFAULT_SYSTEM])
-    changed = {"bldc": {"mode": motor_mode}}
+    values = {"bldc.mode": motor_mode, "system.stop_time": stop_time}
     if resolve_tolerance:
-        changed["propeller"] = {"resolve_tolerance": resolve_tolerance}
-    components = tuple(replace(c, parameters={**c.parameters, **changed[c.name]})
-                       if c.name in changed else c for c in spec.components)
-    return spec.with_changes(stop_time=stop_time, components=components)
+        values["propeller.resolve_tolerance"] = resolve_tolerance
+    return apply_values(spec, values)
 
 
 def timed_run(spec: SystemSpec, mode: str, out: Path) -> dict[str, float]:

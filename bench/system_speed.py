@@ -23,12 +23,11 @@ import argparse
 import tempfile
 import time
 from collections import defaultdict
-from dataclasses import replace
 from pathlib import Path
 
 from ccpp_cosim import systems
 from ccpp_cosim.master import Simulation, load_system
-from ccpp_cosim.master.spec import SystemSpec
+from ccpp_cosim.master.spec import SystemSpec, apply_values
 
 RUNS = (("a", "fmu", 0, "FMUs (fmpy), switching motor"),
         ("b", "fmu", 1, "FMUs (fmpy), average-value motor"),
@@ -38,9 +37,7 @@ RUNS = (("a", "fmu", 0, "FMUs (fmpy), switching motor"),
 
 def default_system(stop_time: float, motor_mode: int) -> SystemSpec:
     spec = load_system(systems.available()[systems.DEFAULT_SYSTEM])
-    components = tuple(replace(c, parameters={**c.parameters, "mode": motor_mode})
-                       if c.name == "bldc" else c for c in spec.components)
-    return spec.with_changes(stop_time=stop_time, components=components)
+    return apply_values(spec, {"bldc.mode": motor_mode, "system.stop_time": stop_time})
 
 
 def _timed(method, bucket: dict[str, float], key: str):

@@ -126,18 +126,12 @@ class SystemRigPlant:
 def project_plant(motor_mode: int | None = None, system: str | None = None) -> SystemRigPlant:
     """The plant of a built-in system or system file (default: the default system), with the
     motor's ``mode`` (0 switching, 1 average, 2 first-order) overridden if given."""
-    from dataclasses import replace
-
     from ccpp_cosim import systems
     from ccpp_cosim.master import load_system
+    from ccpp_cosim.master.spec import apply_values
 
     spec = load_system(systems.resolve(system))
     if motor_mode is not None and spec.hil is not None:
-        components = []
-        for component in spec.components:
-            if component.name in spec.hil.replaces and "mode" in component.parameters:
-                component = replace(component, parameters={**component.parameters,
-                                                            "mode": motor_mode})
-            components.append(component)
-        spec = spec.with_changes(components=tuple(components))
+        spec = apply_values(spec, {f"{c.name}.mode": motor_mode for c in spec.components
+                                   if c.name in spec.hil.replaces and "mode" in c.parameters})
     return SystemRigPlant(spec)

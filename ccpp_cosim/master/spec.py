@@ -316,6 +316,43 @@ def parse_system(data: dict[str, Any], path: Path | None = None) -> SystemSpec:
     )
 
 
+def event_index(system: SystemSpec, name: str) -> int | None:
+    """The event a ``component.variable@time`` name stands for (None if there is none)."""
+    signal, _, at = name.partition("@")
+    target = tuple(signal.split(".", 1))
+    for k, event in enumerate(system.events):
+        if event.target == target and abs(event.time - float(at)) <= 1e-9 * max(1.0, event.time):
+            return k
+    return None
+
+
+def apply_values(system: SystemSpec, values: dict[str, Scalar]) -> SystemSpec:
+    """The system with the values set: ``component.parameter`` (a parameter or start value),
+    ``component.variable@time`` (the value of the event at that time) or ``system.step`` /
+    ``system.stop_time``."""
+    components = {spec.name: spec for spec in system.components}
+    events = list(system.events)
+    changes: dict[str, Any] = {}
+    for name, value in values.items():
+        if "@" in name:
+            k = event_index(system, name)
+            if k is None:
+                raise KeyError(f"no event {name!r}")
+            events[k] = replace(events[k], value=value)
+            continue
+        owner, _, variable = name.partition(".")
+        if owner == "system" and owner not in components:
+            changes[variable] = float(value)
+            continue
+        spec = components[owner]
+        if variable in spec.start:
+            components[owner] = replace(spec, start={**spec.start, variable: value})
+        else:
+            components[owner] = replace(spec, parameters={**spec.parameters, variable: value})
+    return replace(system, components=tuple(components[s.name] for s in system.components),
+                   events=tuple(events), **changes)
+
+
 def load_system(path: Path | str) -> SystemSpec:
     """Read and validate a system file (``.toml`` or ``.json``)."""
     path = Path(path)

@@ -43,7 +43,7 @@ import numpy as np
 
 from ccpp_cosim.build import PACKAGE_DIR
 from ccpp_cosim.master.errors import SystemFileError
-from ccpp_cosim.master.spec import Scalar, SystemSpec, load_system
+from ccpp_cosim.master.spec import Scalar, SystemSpec, apply_values, event_index, load_system
 from ccpp_cosim.sweep.figures import FIGURE_KINDS, Figure, parse_figure
 
 Method = Literal["grid", "random", "lhs"]
@@ -206,43 +206,6 @@ def run_id(fingerprint: str, values: dict[str, Scalar]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _event_index(system: SystemSpec, name: str) -> int | None:
-    """The event a ``component.variable@time`` name stands for (None if there is none)."""
-    signal, _, at = name.partition("@")
-    target = tuple(signal.split(".", 1))
-    for k, event in enumerate(system.events):
-        if event.target == target and abs(event.time - float(at)) <= 1e-9 * max(1.0, event.time):
-            return k
-    return None
-
-
-def apply_values(system: SystemSpec, values: dict[str, Scalar]) -> SystemSpec:
-    """The system with the values set: ``component.parameter`` (a parameter or start value),
-    ``component.variable@time`` (the value of the event at that time) or ``system.step`` /
-    ``system.stop_time``."""
-    components = {spec.name: spec for spec in system.components}
-    events = list(system.events)
-    changes: dict[str, Any] = {}
-    for name, value in values.items():
-        if "@" in name:
-            k = _event_index(system, name)
-            if k is None:
-                raise KeyError(f"no event {name!r}")
-            events[k] = replace(events[k], value=value)
-            continue
-        owner, _, variable = name.partition(".")
-        if owner == "system" and owner not in components:
-            changes[variable] = float(value)
-            continue
-        spec = components[owner]
-        if variable in spec.start:
-            components[owner] = replace(spec, start={**spec.start, variable: value})
-        else:
-            components[owner] = replace(spec, parameters={**spec.parameters, variable: value})
-    return replace(system, components=tuple(components[s.name] for s in system.components),
-                   events=tuple(events), **changes)
-
-
 # --- parsing ---------------------------------------------------------------------------------
 
 def _number(value: Any, path: Path | None, item: str) -> float:
@@ -259,7 +222,7 @@ def _check_target(name: str, system: SystemSpec, path: Path | None, item: str) -
         except ValueError:
             raise SweepFileError(path, item, f"{name!r}: {at!r} is not a time in s") from None
         _check_target(signal, system, path, item)
-        if _event_index(system, name) is None:
+        if event_index(system, name) is None:
             times = [f"{e.time:g}" for e in system.events if ".".join(e.target) == signal]
             known = f"events of {signal} at {', '.join(times)} s" if times else \
                 f"no event sets {signal}"
