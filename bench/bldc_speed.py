@@ -26,6 +26,7 @@ from ccpp_cosim.build import FMU_SOURCES, build_fmu, fmu_source
 STEP = 1e-3
 OUTPUTS = ("T_e", "omega_m", "hall_speed_rpm", "theta_m", "i_a", "i_b", "i_c", "P_elec")
 CASES = (("switching, 10 us", {"mode": 0, "dt_internal": 10e-6}),
+         ("switching, default 40 us", {"mode": 0}),
          ("average-value", {"mode": 1}),
          ("first-order (thesis)", {"mode": 2}))
 
@@ -97,7 +98,7 @@ def main() -> None:
         fmu_rtf(fmu, CASES[0][1], 0.01)  # warm-up: the FMU's first load pulls kernels from cache
         print(f"BLDC real-time factor, {STEP * 1e3:g} ms communication step, "
               f"{args.seconds:g} s simulated per run, best of {args.repeat}")
-        print(f"{'case':<22}{'FMU via fmpy':>14}{'in process':>12}{'target (FMU)':>14}")
+        print(f"{'case':<26}{'FMU via fmpy':>14}{'in process':>12}{'target (FMU)':>14}")
         targets = {"switching, 10 us": 10.0, "average-value": 30.0}
         for label, parameters in CASES:
             through_fmu = max(fmu_rtf(fmu, parameters, args.seconds) for _ in range(args.repeat))
@@ -105,7 +106,7 @@ def main() -> None:
             target = targets.get(label)
             mark = "" if target is None else (f">= {target:g}x " +
                                               ("ok" if through_fmu >= target else "MISSED"))
-            print(f"{label:<22}{through_fmu:>13.1f}x{direct:>11.1f}x  {mark}")
+            print(f"{label:<26}{through_fmu:>13.1f}x{direct:>11.1f}x  {mark}")
 
 
 if __name__ == "__main__":

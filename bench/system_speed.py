@@ -14,7 +14,13 @@ access) and the rest of the master (stepping loop, events, finite checks, CSV). 
 issue 7: (a) >= 5x, (b) >= 20x, (c) >= 2x (a). A warm-up run first builds the FMUs (cached in
 the temp dir) and fills the compiled-kernel caches, so no run pays for them.
 
-Usage: python bench/system_speed.py [--stop-time 10]
+Beside them, the floor: four trivial pythonfmu FMUs (first-order lags, one input and one output
+each, tests/fmus/lag) chained through the same master at the same step, i.e. the FMI exchange
+that four FMUs cost before any physics. Then what the targets imply, from the measured walls
+(per simulated second): (b) needs at most 1/20 s; (c) >= 2x (a) needs the FMU overhead of (a)
+over (c) to be at least the whole wall of (c).
+
+Usage: python bench/system_speed.py [--stop-time 10] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -26,13 +32,27 @@ from collections import defaultdict
 from pathlib import Path
 
 from ccpp_cosim import systems
-from ccpp_cosim.master import Simulation, load_system
+from ccpp_cosim.master import Simulation, load_system, parse_system
 from ccpp_cosim.master.spec import SystemSpec, apply_values
 
 RUNS = (("a", "fmu", 0, "FMUs (fmpy), switching motor"),
         ("b", "fmu", 1, "FMUs (fmpy), average-value motor"),
         ("c", "in-process", 0, "in process, switching motor"),
         ("d", "in-process", 1, "in process, average-value motor"))
+
+
+LAG_FMU = Path(__file__).resolve().parents[1] / "tests" / "fmus" / "lag" / "ccpp_test_lag_fmu.py"
+
+
+def lag_chain(stop_time: float, step: float, n: int = 4) -> SystemSpec:
+    """``n`` pythonfmu lag FMUs in a chain: the FMI floor of an ``n``-FMU system."""
+    components = {f"lag{k + 1}": {"fmu": str(LAG_FMU), "parameters": {"T": 0.05}}
+                  for k in range(n)}
+    components["lag1"]["start"] = {"u": 1.0}
+    return parse_system({
+        "system": {"name": "floor", "step": step, "stop_time": stop_time},
+        "components": components,
+        "connections": [{"from": f"lag{k}.y", "to": f"lag{k + 1}.u"} for k in range(1, n)]})
 
 
 def default_system(stop_time: float, motor_mode: int) -> SystemSpec:
@@ -68,14 +88,21 @@ def timed_run(spec: SystemSpec, mode: str, out: Path) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--stop-time", type=float, default=10.0, help="simulated time [s]")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="runs per case, interleaved; the fastest is shown (the least "
+                             "disturbed by other load on a shared machine)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="ccpp_system_speed_") as tmp:
         out = Path(tmp)
         for _, mode, motor, _ in RUNS[:2]:  # warm-up: FMU builds, numba caches
             timed_run(default_system(0.05, motor), mode, out / "warm")
-        results = {}
+        timed_run(lag_chain(0.05, 1e-3), "fmu", out / "warm")
+        runs: dict[str, list[dict[str, float]]] = defaultdict(list)
+        for _ in range(args.repeat):
+            for key, mode, motor, _ in RUNS:
+                runs[key].append(timed_run(default_system(args.stop_time, motor), mode, out / key))
+        results = {key: min(runs[key], key=lambda r: r["wall"]) for key in runs}
         for key, mode, motor, label in RUNS:
-            results[key] = timed_run(default_system(args.stop_time, motor), mode, out / key)
             r = results[key]
             steps = sum(v for k, v in r.items() if k.startswith("step:"))
             master = r["wall"] - steps - r["exchange"]
@@ -86,6 +113,9 @@ def main() -> None:
             print(f"    doStep {steps / r['wall']:.0%} ({per_component}); exchange "
                   f"{r['exchange'] / r['wall']:.0%}; master's own loop {master / r['wall']:.0%}; "
                   f"master total (exchange + loop) {(master + r['exchange']) / r['wall']:.0%}")
+        step = default_system(1.0, 0).step
+        floor = min((timed_run(lag_chain(args.stop_time, step), "fmu", out / "floor")
+                     for _ in range(args.repeat)), key=lambda r: r["wall"])
     rtf = {k: r["simulated"] / r["wall"] for k, r in results.items()}
     print()
     print(f"(a) FMU, switching:        {rtf['a']:6.2f}x real time   (target >= 5x)")
@@ -94,6 +124,18 @@ def main() -> None:
           f"   (target >= 2x (a))")
     print(f"(d) in process, average:   {rtf['d']:6.2f}x real time = "
           f"{rtf['d'] / rtf['b']:.2f} x (b)")
+    per_step = 1e6 * step / floor["simulated"]   # [us of wall per simulated second] -> per step
+    wall = {k: r["wall"] / r["simulated"] for k, r in results.items()}  # [s per simulated s]
+    print()
+    print(f"floor: four trivial pythonfmu FMUs through this master, {step * 1e3:g} ms step: "
+          f"{floor['wall'] * per_step:.1f} us per step = {floor['simulated'] / floor['wall']:.1f}x "
+          f"real time")
+    print(f"(b) >= 20x allows {step / 20 * 1e6:.0f} us per step for everything; the floor takes "
+          f"{floor['wall'] / floor['simulated'] * 20:.0%} of it, the models and their exchange "
+          f"take {wall['b'] * 20:.0%} now")
+    print(f"(c) >= 2x (a) needs FMU overhead (a) - (c) >= (c): {wall['a'] - wall['c']:.3f} s "
+          f"against {wall['c']:.3f} s per simulated second, of which the switching motor's "
+          f"doStep alone is {results['c']['step:bldc'] / results['c']['simulated']:.3f} s")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,9 @@ never starts on a model it cannot compute.
 from __future__ import annotations
 
 import ctypes
+import operator
 import sys
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -145,47 +147,58 @@ class ModelSlave(ModelLifecycle, Fmi2Slave):
             start_time=0.0, stop_time=cls.default_stop_time, step_size=cls.default_step)
         self._start_time = 0.0
         self._names: dict[str, dict[int, str]] = {kind: {} for kind in _FMI_CLASSES}
+        self._batches: dict[tuple, tuple[str, ...]] = {}
+        self._getters: dict[tuple, Callable[[Model], tuple]] = {}
         for var in cls.variables:
             fmi_var = _fmi_variable(var, self.model)
             self.register_variable(fmi_var)
             self._names[var.type][fmi_var.value_reference] = var.name
 
     # Batched get/set straight on the model's attributes: pythonfmu's generic versions go through
-    # a getter closure and a type check per value, which dominates a step of a cheap model.
+    # a getter closure and a type check per value, which dominates a step of a cheap model. A
+    # master asks for the same value-reference lists at every step, so each list's names are
+    # looked up once; model variables are plain instance attributes, so a batch is one
+    # attrgetter call or one dict update.
 
-    def _lookup(self, kind: str, vrs: list[int]) -> list[str]:
-        names = self._names[kind]
-        try:
-            return [names[vr] for vr in vrs]
-        except KeyError as missing:
-            raise TypeError(f"variable with valueReference={missing} is not of type {kind}") from None
+    def _names_of(self, kind: str, vrs: list[int]) -> tuple[str, ...]:
+        key = (kind, tuple(vrs))
+        names = self._batches.get(key)
+        if names is None:
+            by_reference = self._names[kind]
+            try:
+                names = tuple(by_reference[vr] for vr in vrs)
+            except KeyError as missing:
+                raise TypeError(f"variable with valueReference={missing} is not of type {kind}") from None
+            self._batches[key] = names
+        return names
+
+    def _get(self, kind: str, vrs: list[int]) -> tuple:
+        key = (kind, tuple(vrs))
+        getter = self._getters.get(key)
+        if getter is None:
+            names = self._names_of(kind, vrs)
+            get = operator.attrgetter(*names) if names else (lambda model: ())
+            getter = (lambda model: (get(model),)) if len(names) == 1 else get
+            self._getters[key] = getter
+        return getter(self.model)
 
     def get_real(self, vrs: list[int]) -> list[float]:
-        model = self.model
-        return [float(getattr(model, name)) for name in self._lookup("Real", vrs)]
+        return list(map(float, self._get("Real", vrs)))
 
     def get_integer(self, vrs: list[int]) -> list[int]:
-        model = self.model
-        return [int(getattr(model, name)) for name in self._lookup("Integer", vrs)]
+        return list(map(int, self._get("Integer", vrs)))
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
-        model = self.model
-        return [bool(getattr(model, name)) for name in self._lookup("Boolean", vrs)]
+        return list(map(bool, self._get("Boolean", vrs)))
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        model = self.model
-        for name, value in zip(self._lookup("Real", vrs), values):
-            setattr(model, name, value)
+        self.model.__dict__.update(zip(self._names_of("Real", vrs), values))
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        model = self.model
-        for name, value in zip(self._lookup("Integer", vrs), values):
-            setattr(model, name, value)
+        self.model.__dict__.update(zip(self._names_of("Integer", vrs), values))
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
-        model = self.model
-        for name, value in zip(self._lookup("Boolean", vrs), values):
-            setattr(model, name, bool(value))
+        self.model.__dict__.update(zip(self._names_of("Boolean", vrs), map(bool, values)))
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:

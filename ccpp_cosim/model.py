@@ -15,8 +15,10 @@ thin wrappers in ``fmus/<name>/`` through :mod:`ccpp_cosim.fmi_slave`).
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Iterable, Mapping
+import operator
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -158,8 +160,11 @@ class Model:
                 raise ModelError(f"{name} = {value!r} is not finite")
 
     def require_finite_inputs(self) -> None:
-        self.require_finite(v.name for v in self.variables
-                            if v.causality == "input" and v.type == "Real")
+        """ModelError naming the first Real input that is NaN or infinite (a per-step check:
+        the values are fetched in one attrgetter call, and searched only when one fails)."""
+        names, values_of = _real_inputs(type(self))
+        if names and not all(map(math.isfinite, values_of(self))):
+            self.require_finite(names)
 
     def require_positive(self, *names: str) -> None:
         for name in names:
@@ -177,3 +182,13 @@ class Model:
         value = getattr(self, name)
         if not (math.isfinite(value) and low <= value <= high):
             raise ModelError(f"{name} = {value!r} is outside [{low}, {high}]")
+
+
+@functools.cache
+def _real_inputs(cls: type[Model]) -> tuple[tuple[str, ...], Callable[[Model], tuple]]:
+    """The names of ``cls``'s Real inputs and a function returning their values as a tuple."""
+    names = tuple(v.name for v in cls.variables if v.causality == "input" and v.type == "Real")
+    if len(names) == 1:
+        get_one = operator.attrgetter(names[0])
+        return names, lambda model: (get_one(model),)
+    return names, (operator.attrgetter(*names) if names else (lambda model: ()))

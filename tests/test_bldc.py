@@ -88,15 +88,25 @@ def test_energy_balance_over_a_start_under_load(kt):
     assert used == pytest.approx(supplied, rel=tolerance)
 
 
-def test_mean_torque_error_of_default_step_against_1_us():
+# (amp_mode, v_ref [V], T_load [N.m], omega_0 [rad/s]): voltage and current mode, from a fifth of
+# the top speed to near it, light and heavy load.
+OPERATING_POINTS = [(0, 9.0, 3.0, 85.0), (0, 5.0, 0.5, 40.0), (1, 2.0, 3.0, 47.0),
+                    (1, 4.0, 0.5, 20.0)]
+
+
+@pytest.mark.parametrize("amp_mode, v_ref, t_load, omega_0", OPERATING_POINTS)
+def test_mean_torque_of_default_step_within_3e_4_of_a_1_us_run(amp_mode, v_ref, t_load, omega_0):
+    """The reference quotes 3e-4 for an RK4 at 10 us that steps over commutation; substeps that
+    end on the Hall edges must do at least as well at the default step."""
     def mean_torque(dt_internal: float) -> float:
-        motor = started(v_ref=9.0, T_load=3.0, omega_0=85.0, dt_internal=dt_internal)
-        run(motor, 0.005, dt=1e-4)
-        return run(motor, 0.02, dt=2e-5, record=("T_e",))[:, 0].mean()
+        motor = started(amp_mode=amp_mode, v_ref=v_ref, T_load=t_load, omega_0=omega_0,
+                        dt_internal=dt_internal)
+        run(motor, 0.02)
+        return run(motor, 0.1, record=("T_e",))[:, 0].mean()
 
     reference = mean_torque(1e-6)
     error = abs(mean_torque(DEFAULTS.dt_internal) - reference) / abs(reference)
-    assert error < 1e-2
+    assert error < 3e-4
 
 
 def test_phase_currents_sum_to_zero_driven_freewheeling_and_disabled():
@@ -214,3 +224,13 @@ def test_hall_decode_gives_the_six_step_sectors():
             continue  # exactly on an edge
         assert hall_sector(theta_e) == expected
         assert sector_of_angle(theta_e) == expected
+
+
+@pytest.mark.timeout(60)
+def test_a_runaway_shaft_stops_the_switching_model_with_an_error_not_a_hang():
+    # An overhauling load of 10^4 N.m (what an unstable co-simulation fed back in the 10 ms
+    # case) would spin the rotor past 10^5 rad/s within one step, where the 1/40-commutation
+    # rule asks for nanosecond substeps.
+    motor = started(v_ref=5.0, T_load=-1e4)
+    with pytest.raises(ModelError, match="running away"):
+        run(motor, 0.05, dt=1e-2)

@@ -166,6 +166,28 @@ def test_variable_pitch_tracks_altitude_better_than_fixed_pitch_with_the_same_ga
     assert np.max(np.abs(c["vehicle_variable.z"][late] - 1.0)) < 0.05
 
 
+@pytest.mark.parametrize("events", [
+    {},                                                           # the default: 450 rpm, 20 deg
+    {"controller.speed_setpoint_rpm@0": 900.0, "controller.collective_cmd@1": 29.0,
+     "controller.cyclic1_cmd@1": -20.0},                          # the edge of the envelope
+], ids=["default", "900rpm-29deg"])
+def test_default_step_is_converged_against_half_of_it(events, tmp_path: Path) -> None:
+    """The default system's communication step: steady means of speed, torque, thrust and side
+    force within 0.5 % of the same run at half the step."""
+    from ccpp_cosim.master.spec import apply_values
+
+    base = scenario("ccpp", 3.0)
+    means = []
+    for k, step in enumerate((base.step, base.step / 2)):
+        spec = apply_values(base, {"system.step": step, **events})
+        c = run(spec, tmp_path / str(k))
+        steady = window(c, 2.0, 3.0)
+        means.append(np.array([c[name][steady].mean() for name in (
+            "bldc.speed_rpm", "propeller.torque", "propeller.thrust_mean",
+            "propeller.force_z_mean")]))
+    np.testing.assert_allclose(means[0], means[1], rtol=5e-3)
+
+
 def test_fmu_mode_equals_in_process_mode(tmp_path: Path) -> None:
     spec = scenario("ccpp", 0.25).with_changes(events=(
         Event(0.0, ("controller", "speed_setpoint_rpm"), 450.0),

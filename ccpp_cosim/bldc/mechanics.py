@@ -5,6 +5,8 @@ Friction T_f = B·ω + T_c·sign(ω); at standstill static friction holds the sh
 
 from __future__ import annotations
 
+import math
+
 from ccpp_cosim.bldc.jit import kernel
 from ccpp_cosim.bldc.layout import P_B, P_J, P_LOCK, P_TC
 
@@ -31,10 +33,25 @@ def acceleration(omega: float, t_e: float, t_load: float, p) -> tuple[float, flo
 
 
 @kernel
+def static_friction_holds(t_e: float, t_load: float, p) -> bool:
+    """True if static friction T_c can hold the shaft against T_e − T_load [N.m]."""
+    drive = t_e - t_load
+    return -p[P_TC] <= drive <= p[P_TC]
+
+
+@kernel
 def stick(omega_before: float, omega_after: float, t_e: float, t_load: float, p) -> float:
     """Speed after a step: zero if it crossed zero where static friction can hold the shaft."""
     if omega_before * omega_after < 0.0 or omega_after == 0.0:
-        drive = t_e - t_load
-        if -p[P_TC] <= drive <= p[P_TC]:
+        if static_friction_holds(t_e, t_load, p):
             return 0.0
     return omega_after
+
+
+@kernel
+def time_to_stop(omega: float, omega_rate: float, p) -> float:
+    """Time [s] until a shaft decelerating at ``omega_rate`` [rad/s2] from ``omega`` [rad/s]
+    reaches zero at that rate, when Coulomb friction could then hold it (inf otherwise)."""
+    if p[P_TC] > 0.0 and omega * omega_rate < 0.0:
+        return -omega / omega_rate
+    return math.inf

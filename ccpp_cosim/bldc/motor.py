@@ -138,7 +138,12 @@ class BldcMotor(Model):
             raise ModelError(f"dt = {dt!r} s must be positive and finite")
         self._check_inputs()
         self._load_inputs()
-        self._advance(t, dt)
+        if self._advance(t, dt) is False:
+            raise ModelError(
+                f"the switching model's internal steps vanish at shaft speed "
+                f"{self._x[ix.X_OMEGA]:.4g} rad/s (load torque {self.T_load:.4g} N.m): the motor "
+                f"is running away, as in an unstable co-simulation (a communication step too "
+                f"long for the load's coupling to the shaft?)")
         self._store_outputs()
 
     # energy bookkeeping (J), for balances over a run

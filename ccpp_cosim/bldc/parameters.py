@@ -10,6 +10,12 @@ defaults are this project's choices, justified in ``fmus/bldc/README.md``:
 - ``I_peak = 25 A`` and ``k_ref = 2.5 A/V``: a 25 A peak amplifier, 10 V reference = peak current
   in torque mode (20 N.m at kt = 0.80057 N.m/A).
 - ``f_current = 1000 Hz``: current-loop crossover of the amplifier's PI, zero on the winding pole R/L.
+- ``dt_internal = 40 µs``: the largest switching-mode step the reference's rule allows at the
+  motor's top speed (≤ 1/40 of a commutation interval: 10/(6·953 rpm)/40 = 44 µs); below top speed
+  the rule is applied at the present speed as well. The reference quotes 10 µs for an integrator
+  that steps over the commutation instants; this one ends its substeps on the Hall edges, so at
+  40 µs its mean torque is within 3·10⁻⁴ of a 1 µs run over the operating range
+  (``tests/test_bldc.py``), better than that integrator at 10 µs (3·10⁻⁴), at a quarter of the work.
 
 Amplitude convention: ke and kt are line-to-line constants. The per-phase trapezoid has amplitude
 E = ke·ω/2 and torque coefficient kt/2, so two phases in series at current I give a line-to-line
@@ -65,7 +71,7 @@ class BldcParameters:
     f_current: float = 1000.0
     v_ref_full: float = 10.0
     k_g: float = 20.0
-    dt_internal: float = 10e-6
+    dt_internal: float = 40e-6
     dt_average: float = 100e-6
     hall_timeout: float = 0.1
 

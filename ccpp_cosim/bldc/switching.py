@@ -17,11 +17,15 @@ on. The PWM carrier itself is averaged: the model resolves the commutation, not 
 
 Integration: RK4 with the bridge topology frozen over each substep; substeps end exactly on Hall
 edges (predicted from the speed) so commutation happens on time, are at most ``dt_internal`` and
-at most 1/40 of the commutation interval at the present speed; a freewheeling current that would
-change sign is set to zero at the end of its substep.
+at most 1/40 of the commutation interval at the present speed; a substep in which a freewheeling
+current is predicted to reach zero ends just past that instant, and the current, which has then
+changed sign by a second-order amount, is set to zero; a substep in which Coulomb friction would
+bring the shaft to rest ends there, and static friction holds it if it can.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -34,10 +38,15 @@ from ccpp_cosim.bldc.layout import (
     N_INTEGRATED, P_H, P_KE, P_KT, P_L, P_LOCK, P_PP, P_R, P_VBUS, U_DIR, U_ENABLE, U_TLOAD,
     U_VREF, X_IA, X_INT, X_OMEGA, X_THETA, X_TIME, Y_DUTY,
     Y_EA, Y_HA, Y_HALL_SPEED, Y_IA, Y_IDC, Y_PELEC, Y_TE, Y_THETA_E, Y_VA, Y_VN)
-from ccpp_cosim.bldc.mechanics import acceleration, stick
+from ccpp_cosim.bldc.mechanics import acceleration, static_friction_holds, stick, time_to_stop
 from ccpp_cosim.bldc.parameters import STEPS_PER_COMMUTATION
 
 _MIN_STEP = 1e-12
+#: Substep budget of one call (see :func:`advance_switching`): Hall edges, diode turn-offs and
+#: the speed rule add substeps to the dt/dt_internal of a quiet step; at the top speed of
+#: 953 rpm the rule alone asks for about 1 per 44 us.
+MAX_SUBSTEP_FACTOR = 20
+MAX_EXTRA_SUBSTEPS = 10_000
 
 
 @kernel
@@ -203,8 +212,28 @@ def _end_freewheel(x, pattern, topology, v_bus):
 
 
 @kernel
-def advance_switching(x, p, u, t0: float, dt: float, y) -> None:
-    """Advance state ``x`` from ``t0`` over ``dt`` [s] with inputs ``u`` held; write outputs ``y``."""
+def _until_diode_current_ends(x, rates, pattern, topology, h: float) -> float:
+    """``h`` [s] cut to end just past the predicted zero of a freewheeling current (from its
+    present rate ``rates``), so the diode turns off on time rather than at the end of a step
+    that overshoots (which would lose the overshoot's magnetic energy at the clamp)."""
+    for k in range(3):
+        if pattern[k] == 0 and topology[k] != 0.0:
+            i_k = x[X_IA + k]
+            di_k = rates[k]
+            if i_k * di_k < 0.0:
+                t_zero = -i_k / di_k
+                if t_zero < h:
+                    h = max(t_zero * (1.0 + 1e-3), _MIN_STEP)
+    return h
+
+
+@kernel
+def advance_switching(x, p, u, t0: float, dt: float, y) -> bool:
+    """Advance state ``x`` from ``t0`` over ``dt`` [s] with inputs ``u`` held; write outputs ``y``.
+    False, with the state where it stopped, if the step would take more than
+    ``MAX_SUBSTEP_FACTOR`` times the substeps of ``dt`` at ``dt_internal`` (plus
+    ``MAX_EXTRA_SUBSTEPS``): a speed so high that the 1/40-commutation rule makes the substeps
+    vanish, which only a runaway (an unstable co-simulation) reaches."""
     scratch = np.zeros((3, 3))
     stage = np.zeros(N_INTEGRATED)
     pp = p[P_PP]
@@ -215,7 +244,11 @@ def advance_switching(x, p, u, t0: float, dt: float, y) -> None:
     t = t0
     t_end = t0 + dt
     sector = hall_sector(pp * x[X_THETA])
+    budget = MAX_SUBSTEP_FACTOR * math.ceil(dt / p[P_H]) + MAX_EXTRA_SUBSTEPS
     while t_end - t > 1e-12 * max(1.0, abs(t_end)):
+        budget -= 1
+        if budget < 0:
+            return False
         h = min(p[P_H], t_end - t)
         omega_e = pp * x[X_OMEGA]
         if omega_e != 0.0:
@@ -233,8 +266,13 @@ def advance_switching(x, p, u, t0: float, dt: float, y) -> None:
         w = x[X_OMEGA]
         th = x[X_THETA]
         xi = x[X_INT]
-        half = 0.5 * h
         k1 = _rates(ia, ib, ic, w, th, xi, p, u, pattern, topology)[0]
+        h = _until_diode_current_ends(x, k1, pattern, topology, h)
+        t_stop = time_to_stop(w, k1[3], p)
+        stops = t_stop <= h
+        if stops:
+            h = max(t_stop, _MIN_STEP)
+        half = 0.5 * h
         k2 = _rates(ia + half * k1[0], ib + half * k1[1], ic + half * k1[2], w + half * k1[3],
                     th + half * k1[4], xi + half * k1[5], p, u, pattern, topology)[0]
         k3 = _rates(ia + half * k2[0], ib + half * k2[1], ic + half * k2[2], w + half * k2[3],
@@ -247,7 +285,10 @@ def advance_switching(x, p, u, t0: float, dt: float, y) -> None:
         for j in range(N_INTEGRATED):
             x[j] += stage[j]
         _end_freewheel(x, pattern, topology, v_bus)
-        x[X_OMEGA] = stick(w, x[X_OMEGA], extra[0], u[U_TLOAD], p)
+        if stops and static_friction_holds(extra[0], u[U_TLOAD], p):
+            x[X_OMEGA] = 0.0
+        else:
+            x[X_OMEGA] = stick(w, x[X_OMEGA], extra[0], u[U_TLOAD], p)
         x[X_THETA] = wrap_angle(x[X_THETA])
         x[X_INT] = min(max(x[X_INT], -1.0), 1.0)
         t += h
@@ -257,6 +298,7 @@ def advance_switching(x, p, u, t0: float, dt: float, y) -> None:
             sector = new_sector
     x[X_TIME] = t_end
     switching_outputs(x, p, u, y)
+    return True
 
 
 @kernel

@@ -279,9 +279,7 @@ class CcppController(Model):
         self.pitch_in_position = pitch.in_position
 
     def step(self, t: float, dt: float) -> None:
-        values = tuple(getattr(self, name) for name in _REAL_INPUTS)
-        if not all(map(math.isfinite, values)):
-            self.require_finite(_REAL_INPUTS)
+        self.require_finite_inputs()
         tolerance = 1e-9 * self.sample_time
         first = math.ceil((t - self._t0 - tolerance) / self.sample_time)
         self._samples_done = max(self._samples_done, first)  # a master that skipped time
@@ -290,6 +288,3 @@ class CcppController(Model):
             self._sample(t_k)
             self._samples_done += 1
 
-
-_REAL_INPUTS = tuple(v.name for v in CcppController.variables
-                     if v.causality == "input" and v.type == "Real")

@@ -99,9 +99,6 @@ def _variables() -> tuple:
     return tuple(v)
 
 
-_REAL_INPUTS = tuple(v.name for v in _variables() if v.causality == "input" and v.type == "Real")
-
-
 class SwashPlateLinkage(Model):
     """CCPP swash-plate linkage: stepper actuators, pot feedback, blade pitch (paper §3.1)."""
 
@@ -178,9 +175,7 @@ class SwashPlateLinkage(Model):
     # ------------------------------------------------------------------ stepping
 
     def _check_inputs(self) -> None:
-        values = tuple(getattr(self, name) for name in _REAL_INPUTS)
-        if not all(map(math.isfinite, values)):
-            self.require_finite(_REAL_INPUTS)
+        self.require_finite_inputs()
         for j, rate_name, direction_name in _MANUAL_INPUTS:
             rate = getattr(self, rate_name)
             if rate < 0.0:

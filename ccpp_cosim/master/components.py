@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import operator
 import os
 import shutil
 import sys
@@ -138,24 +139,27 @@ class ModelComponent(Component):
 
     def bind(self, binding: Binding, buses: dict[str, np.ndarray]) -> None:
         super().bind(binding, buses)
-        cast = {"Real": float, "Integer": int, "Boolean": bool}
+        # Model variables are plain instance attributes, so a batch of inputs is one dict
+        # update and a batch of outputs one attrgetter call (a loop of setattr/getattr costs
+        # several times more, at every step). Bus values come out of tolist() as float/int;
+        # only the Boolean bus (int32) needs converting.
         self._inputs = [(kind, [v.name for v in binding.input_vars[kind]],
-                         binding.input_slots[kind], cast[kind]) for kind in BUS_TYPES
+                         binding.input_slots[kind], kind == "Boolean") for kind in BUS_TYPES
                         if binding.input_vars[kind]]
-        self._outputs = [(kind, [v.name for v in binding.output_vars[kind]],
+        self._outputs = [(kind, _getter([v.name for v in binding.output_vars[kind]]),
                           binding.output_slots[kind]) for kind in BUS_TYPES
                          if binding.output_vars[kind]]
 
     def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None:
-        model = self.model
-        for kind, names, slots, cast in self._inputs:
-            for name, value in zip(names, buses[kind][slots].tolist()):
-                setattr(model, name, cast(value))
+        attributes = self.model.__dict__
+        for kind, names, slots, boolean in self._inputs:
+            values = buses[kind][slots].tolist()
+            attributes.update(zip(names, map(bool, values) if boolean else values))
 
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         model = self.model
-        for kind, names, slots in self._outputs:
-            buses[kind][slots] = [getattr(model, name) for name in names]
+        for kind, getter, slots in self._outputs:
+            buses[kind][slots] = getter(model)
 
     def do_step(self, time: float, step: float) -> None:
         try:
@@ -167,6 +171,12 @@ class ModelComponent(Component):
         close = getattr(self.model, "close", None)
         if callable(close):
             close()
+
+
+def _getter(names: list[str]):
+    """A function of a model returning the values of ``names``, always as a tuple."""
+    get = operator.attrgetter(*names)
+    return (lambda model: (get(model),)) if len(names) == 1 else get
 
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]

@@ -17,6 +17,10 @@ Two additions, both outside the range QPROP's formulas were written for, both do
 * The Reynolds factor is evaluated at max(Re, ``REYNOLDS_FLOOR``): at rpm 0 in still water Re → 0
   and (Re/REref)^−0.5 would be infinite (0 · ∞ force). The power law is a fit near REref; below
   the floor it is meaningless anyway and the dynamic pressure there is negligible.
+
+Arithmetic (the same model, cheaper, within an ulp or two of the literal formulas): for
+REexp = −0.5 (both presets) the power is √(REref/Re), a square root instead of a ``pow`` call; the
+wrap α − π·floor(α/π + ½) is skipped for |α| < 1.5 rad, where it is exactly the identity.
 """
 
 from __future__ import annotations
@@ -36,11 +40,33 @@ MACH_SQUARED_CAP = 0.9
 CL0, CLA, CLMIN, CLMAX, CD0, CD2U, CD2L, CLCD0, RE_REF, RE_EXP, MACH_CRIT = range(11)
 
 
+# |α| below this [rad] (< π/2): α/π + ½ lies in (0, 1), the wrap's floor is 0 and α is kept as is.
+_UNWRAPPED_ALPHA = 1.5
+
+
+@njit(cache=True, inline="always")
+def reynolds_factor(reynolds: float, params: np.ndarray) -> float:
+    """(max(Re, REYNOLDS_FLOOR)/REref)^REexp [1]; for REexp = −0.5 as √(REref/max(Re, floor)),
+    the same power without a ``pow`` call (nan and inf Re give what the power gives)."""
+    if params[RE_EXP] == -0.5:
+        return math.sqrt(params[RE_REF] / max(reynolds, REYNOLDS_FLOOR))
+    return (max(reynolds, REYNOLDS_FLOOR) / params[RE_REF]) ** params[RE_EXP]
+
+
 @njit(cache=True)
 def qprop_coefficients(alpha: float, reynolds: float, mach: float,
                        params: np.ndarray) -> tuple[float, float]:
     """(CL, CD) [1] at angle of attack ``alpha`` [rad], Reynolds and Mach numbers [1]."""
-    alpha = alpha - math.pi * math.floor(alpha / math.pi + 0.5)
+    return qprop_coefficients_inline(alpha, reynolds, mach, params)
+
+
+@njit(cache=True, inline="always")
+def qprop_coefficients_inline(alpha: float, reynolds: float, mach: float,
+                              params: np.ndarray) -> tuple[float, float]:
+    """:func:`qprop_coefficients`, inlined into the compiled loops that call it (a call there
+    would cost more than the arithmetic)."""
+    if not -_UNWRAPPED_ALPHA < alpha < _UNWRAPPED_ALPHA:      # also a nan α
+        alpha = alpha - math.pi * math.floor(alpha / math.pi + 0.5)
     mach_sq = min(mach * mach, MACH_SQUARED_CAP)
     cl = (params[CL0] + params[CLA] * alpha) / math.sqrt(1.0 - mach_sq)
     stalled = False
@@ -52,8 +78,7 @@ def qprop_coefficients(alpha: float, reynolds: float, mach: float,
         stalled = True
     cd2 = params[CD2U] if cl > params[CLCD0] else params[CD2L]
     excess = cl - params[CLCD0]
-    cd = ((params[CD0] + cd2 * excess * excess)
-          * (max(reynolds, REYNOLDS_FLOOR) / params[RE_REF]) ** params[RE_EXP])
+    cd = (params[CD0] + cd2 * excess * excess) * reynolds_factor(reynolds, params)
     if mach > params[MACH_CRIT]:
         cd += 10.0 * (mach - params[MACH_CRIT]) ** 3
     if stalled:

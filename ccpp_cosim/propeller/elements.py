@@ -28,7 +28,7 @@ from numba import njit
 
 from ccpp_cosim.propeller.geometry import Rotor
 from ccpp_cosim.propeller.inflow import InflowState
-from ccpp_cosim.propeller.sections import section_forces
+from ccpp_cosim.propeller.sections import section_forces_at
 
 
 @dataclass(frozen=True)
@@ -49,20 +49,25 @@ class Loads:
     power: float
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_blade(sums: np.ndarray, omega: float, v_axial: float, cos_psi: float, sin_psi: float,
                blade_pitch: float, r: np.ndarray, chord: np.ndarray, twist: np.ndarray,
                radius: float, v_axisymmetric: np.ndarray, v_cos: float, v_sin: float,
                density: float, viscosity: float, speed_of_sound: float,
                airfoil: np.ndarray) -> None:
     """Add one blade position's (f_x, −f_t sin ψ, f_t cos ψ, −r f_t, r f_x sin ψ, −r f_x cos ψ),
-    summed over the stations, to ``sums`` [N/m, N]."""
+    summed over the stations, to ``sums`` [N/m, N] (each section as by
+    :func:`ccpp_cosim.propeller.sections.section_forces`, bit for bit)."""
     harmonic = (v_cos * cos_psi + v_sin * sin_psi) / radius
+    forward, speed = omega >= 0.0, abs(omega)
+    density_per_viscosity, inverse_sound_speed = density / viscosity, 1.0 / speed_of_sound
+    half_density = 0.5 * density
     fx_sum = ft_sum = fx_moment = ft_moment = 0.0
     for k in range(r.size):
         v_through = v_axial + v_axisymmetric[k] + harmonic * r[k]
-        f_x, f_t = section_forces(omega, r[k], chord[k], v_through, blade_pitch + twist[k],
-                                  density, viscosity, speed_of_sound, airfoil)
+        f_x, f_t = section_forces_at(forward, speed * r[k], chord[k], v_through,
+                                     blade_pitch + twist[k], density_per_viscosity,
+                                     inverse_sound_speed, half_density, airfoil)
         fx_sum += f_x
         ft_sum += f_t
         fx_moment += r[k] * f_x

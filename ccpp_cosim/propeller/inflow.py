@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit
 
 from ccpp_cosim.propeller.geometry import Rotor
-from ccpp_cosim.propeller.sections import section_forces
+from ccpp_cosim.propeller.sections import inflow_angle, section_forces_at_angle
 
 PHI_EDGE = 1e-6          # distance of the bracket's outer end from ±π/2 [rad]
 PHI_TOLERANCE = 1e-12    # bracket width at convergence [rad]
@@ -87,15 +87,20 @@ def prandtl_tip_factor(n_blades: int, radius: float, r: float, sin_phi: float) -
 
 
 @njit(cache=True)
-def _residual(phi: float, omega: float, v_axial: float, r: float, chord: float, pitch: float,
-              n_blades: int, radius: float, tip_loss: bool, density: float, viscosity: float,
-              speed_of_sound: float, airfoil: np.ndarray) -> float:
-    """Momentum minus blade-element thrust per unit radius [N/m] at inflow angle ``phi``."""
-    through = abs(omega) * r * math.tan(phi)
+def _residual(phi: float, forward: bool, speed_t: float, v_axial: float, r: float,
+              chord: float, pitch: float, n_blades: int, radius: float, tip_loss: bool,
+              density: float, density_per_viscosity: float, inverse_sound_speed: float,
+              half_density: float, airfoil: np.ndarray) -> float:
+    """Momentum minus blade-element thrust per unit radius [N/m] at inflow angle ``phi``
+    (|φ| < π/2), for ``forward`` = (Ω ≥ 0) and ``speed_t`` = |Ω| r > 0 [m/s]; the fluid as
+    :func:`ccpp_cosim.propeller.sections.section_forces_at` takes it. The section's inflow
+    angle is φ itself (atan2(|Ω| r tan φ, |Ω| r) without its rounding)."""
+    through = speed_t * math.tan(phi)
     tip = prandtl_tip_factor(n_blades, radius, r, math.sin(phi)) if tip_loss else 1.0
     momentum = 4.0 * math.pi * density * r * tip * abs(through) * (through - v_axial)
-    f_x, _ = section_forces(omega, r, chord, through, pitch, density, viscosity,
-                            speed_of_sound, airfoil)
+    f_x, _ = section_forces_at_angle(forward, speed_t, chord, through, pitch, phi,
+                                     density_per_viscosity, inverse_sound_speed, half_density,
+                                     airfoil)
     return momentum - n_blades * f_x
 
 
@@ -105,18 +110,23 @@ def _solve_stations(omega: float, v_axial: float, r: np.ndarray, chord: np.ndarr
                     density: float, viscosity: float, speed_of_sound: float,
                     airfoil: np.ndarray, phi_guess: np.ndarray) -> np.ndarray:
     phi_out = np.empty(r.size)
+    forward, speed = omega >= 0.0, abs(omega)
+    density_per_viscosity, inverse_sound_speed = density / viscosity, 1.0 / speed_of_sound
+    half_density = 0.5 * density
     for k in range(r.size):
-        speed_t = abs(omega) * r[k]
-        phi0 = math.atan2(v_axial, speed_t)
+        speed_t = speed * r[k]
+        phi0 = inflow_angle(v_axial, speed_t)
         phi_out[k] = phi0
         if speed_t < STILL_SECTION_SPEED:
             continue
-        thrust0, _ = section_forces(omega, r[k], chord[k], v_axial, pitch[k], density,
-                                    viscosity, speed_of_sound, airfoil)
+        # sections.section_forces(omega, r[k], chord[k], v_axial, pitch[k], …), bit for bit.
+        thrust0, _ = section_forces_at_angle(forward, speed_t, chord[k], v_axial, pitch[k],
+                                             phi0, density_per_viscosity, inverse_sound_speed,
+                                             half_density, airfoil)
         if thrust0 == 0.0:
             continue
-        args = (omega, v_axial, r[k], chord[k], pitch[k], n_blades, radius, tip_loss, density,
-                viscosity, speed_of_sound, airfoil)
+        args = (forward, speed_t, v_axial, r[k], chord[k], pitch[k], n_blades, radius, tip_loss,
+                density, density_per_viscosity, inverse_sound_speed, half_density, airfoil)
         if thrust0 > 0.0:
             a, b = phi0, 0.5 * math.pi - PHI_EDGE
         else:

@@ -248,13 +248,8 @@ class Propeller(Model):
         return propeller_loads.averaged_with_inflow(self.rotor_geometry, self.omega,
                                                     self.v_axial, *settings, inflow)
 
-    def _check_inputs(self) -> None:
-        values = tuple(getattr(self, name) for name in _REAL_INPUTS)
-        if not all(map(math.isfinite, values)):
-            self.require_finite(_REAL_INPUTS)
-
     def step(self, t: float, dt: float) -> None:
-        self._check_inputs()
+        self.require_finite_inputs()
         pitch, settings = self._pitch_and_settings()
         if self._inflow_model == 0:
             inflow, averaged = self._steady_solution(settings)
@@ -282,6 +277,3 @@ class Propeller(Model):
         self.collective_used, self.cyclic1_used, self.cyclic2_used = (math.degrees(s)
                                                                       for s in settings)
 
-
-_REAL_INPUTS = tuple(v.name for v in Propeller.variables
-                     if v.causality == "input" and v.type == "Real")

@@ -8,6 +8,11 @@ With W = √(u_t² + U²) the relative speed, φ = atan2(U, |u_t|) the inflow an
 
 Negative shaft speed is the reflection t → −t of the section frame: the same section met
 trailing edge first at pitch −θ; f_q then acts along +t.
+
+The arithmetic is split so that the loops over many sections (:mod:`elements`, :mod:`inflow`)
+compute what does not change from section to section once per call: :func:`section_forces` is
+:func:`section_forces_at` with those quantities (|Ω|, ρ/μ, 1/a, ½ρ) computed for one section,
+so both give the same result bit for bit. Re = (W c)·(ρ/μ) and M = W·(1/a).
 """
 
 from __future__ import annotations
@@ -17,7 +22,43 @@ import math
 import numpy as np
 from numba import njit
 
-from ccpp_cosim.propeller.airfoil import qprop_coefficients
+from ccpp_cosim.propeller.airfoil import qprop_coefficients_inline
+
+@njit(cache=True, inline="always")
+def inflow_angle(v_through: float, speed_t: float) -> float:
+    """φ = atan2(``v_through``, ``speed_t``) [rad], the section's inflow angle."""
+    return math.atan2(v_through, speed_t)
+
+
+@njit(cache=True, inline="always")
+def section_forces_at(forward: bool, speed_t: float, chord: float, v_through: float,
+                      local_pitch: float, density_per_viscosity: float,
+                      inverse_sound_speed: float, half_density: float,
+                      airfoil: np.ndarray) -> tuple[float, float]:
+    """:func:`section_forces` from quantities a loop computes once: ``forward`` = (Ω ≥ 0),
+    ``speed_t`` = |Ω| r [m/s], ``local_pitch`` θ [rad] (before the reflection for Ω < 0),
+    ``density_per_viscosity`` ρ/μ [s/m2], ``inverse_sound_speed`` 1/a [s/m], ``half_density``
+    ½ρ [kg/m3]."""
+    return section_forces_at_angle(forward, speed_t, chord, v_through, local_pitch,
+                                   inflow_angle(v_through, speed_t), density_per_viscosity,
+                                   inverse_sound_speed, half_density, airfoil)
+
+
+@njit(cache=True, inline="always")
+def section_forces_at_angle(forward: bool, speed_t: float, chord: float, v_through: float,
+                            local_pitch: float, phi: float, density_per_viscosity: float,
+                            inverse_sound_speed: float, half_density: float,
+                            airfoil: np.ndarray) -> tuple[float, float]:
+    """:func:`section_forces_at` with the inflow angle ``phi`` = φ [rad] given (by a caller
+    that knows it, e.g. the inflow solve, whose unknown it is; else :func:`inflow_angle`)."""
+    w = math.sqrt(speed_t * speed_t + v_through * v_through)
+    alpha = (local_pitch if forward else -local_pitch) - phi
+    cl, cd = qprop_coefficients_inline(alpha, w * chord * density_per_viscosity,
+                                       w * inverse_sound_speed, airfoil)
+    half_rho_c_w = half_density * chord * w
+    f_x = half_rho_c_w * (cl * speed_t - cd * v_through)
+    f_q = half_rho_c_w * (cl * v_through + cd * speed_t)
+    return f_x, (-f_q if forward else f_q)
 
 
 @njit(cache=True)
@@ -29,12 +70,5 @@ def section_forces(omega: float, r: float, chord: float, v_through: float, pitch
     [m], axial through-flow ``v_through`` = V + v [m/s], local ``pitch`` [rad], fluid
     ``density`` [kg/m3], ``viscosity`` [Pa.s], ``speed_of_sound`` [m/s], QPROP ``airfoil``
     coefficients (:attr:`QpropAirfoil.params`)."""
-    speed_t = abs(omega) * r
-    w = math.sqrt(speed_t * speed_t + v_through * v_through)
-    alpha = (pitch if omega >= 0.0 else -pitch) - math.atan2(v_through, speed_t)
-    cl, cd = qprop_coefficients(alpha, density * w * chord / viscosity, w / speed_of_sound,
-                                airfoil)
-    half_rho_c_w = 0.5 * density * chord * w
-    f_x = half_rho_c_w * (cl * speed_t - cd * v_through)
-    f_q = half_rho_c_w * (cl * v_through + cd * speed_t)
-    return f_x, (-f_q if omega >= 0.0 else f_q)
+    return section_forces_at(omega >= 0.0, abs(omega) * r, chord, v_through, pitch,
+                             density / viscosity, 1.0 / speed_of_sound, 0.5 * density, airfoil)
