@@ -20,7 +20,7 @@ that four FMUs cost before any physics. Then what the targets imply, from the me
 (per simulated second): (b) needs at most 1/20 s; (c) >= 2x (a) needs the FMU overhead of (a)
 over (c) to be at least the whole wall of (c).
 
-Usage: python bench/system_speed.py [--stop-time 10] [--repeat 3]
+Usage: python bench/system_speed.py [--stop-time 10] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -88,7 +88,7 @@ def timed_run(spec: SystemSpec, mode: str, out: Path) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--stop-time", type=float, default=10.0, help="simulated time [s]")
-    parser.add_argument("--repeat", type=int, default=3,
+    parser.add_argument("--repeat", type=int, default=5,
                         help="runs per case, interleaved; the fastest is shown (the least "
                              "disturbed by other load on a shared machine)")
     args = parser.parse_args()

@@ -114,10 +114,11 @@ class _SteadyReference:
             def average(x):
                 return revolution_loads(rotor, omega, v_axial, collective, cyclic1, cyclic2,
                                         InflowState(eq.v_b, x[0], x[1]))
-            previous = self.harmonics
-            self.harmonics = pitt_peters.steady_harmonics(
-                rotor, v_axial, eq, average, None if previous is None else previous.x,
-                None if previous is None else previous.jacobian)
+            guess = jacobian = None
+            if self.harmonics is not None:
+                guess, jacobian = propeller_loads.harmonic_warm_start(self.harmonics, self.eq, eq)
+            self.harmonics = pitt_peters.steady_harmonics(rotor, v_axial, eq, average, guess,
+                                                          jacobian)
             inflow = InflowState(eq.v_b, *self.harmonics.x)
             averaged = self.harmonics.loads
         self.key, self.eq, self.result = key, eq, (inflow, averaged)

@@ -36,6 +36,7 @@ and rpm setpoint (in automatic modes); off, the allocation outputs hold their la
 from __future__ import annotations
 
 import math
+import operator
 from typing import ClassVar
 
 from ccpp_cosim.controller.pid import AntiWindup, PidGains, PidSettings
@@ -207,7 +208,7 @@ class CcppController(Model):
             self._allocate(start_time)
 
     def _tuning_values(self) -> tuple[float, ...]:
-        return tuple(getattr(self, name) for name in self._SPEED_TUNABLES)
+        return _speed_tunables(self)
 
     # -- allocation -----------------------------------------------------------------------------
 
@@ -288,3 +289,5 @@ class CcppController(Model):
             self._sample(t_k)
             self._samples_done += 1
 
+
+_speed_tunables = operator.attrgetter(*CcppController._SPEED_TUNABLES)

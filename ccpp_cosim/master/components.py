@@ -357,6 +357,7 @@ class FmuComponent(Component):
         self._call("setupExperiment", start_time, self.fmu.setupExperiment, None, start_time, stop_time)
 
     def set_values(self, values: dict[str, Any]) -> None:
+        self._inputs_sent = False      # an input set here is not what write_inputs last set
         for name, value in values.items():
             var = self.variables.get(name)
             if var is None:
@@ -382,6 +383,7 @@ class FmuComponent(Component):
         super().bind(binding, buses)
         raw = self._raw
         self._setters, self._getters = [], []
+        self._inputs_sent = False
         for kind in BUS_TYPES:
             ctype = ctypes.c_double if kind == "Real" else ctypes.c_int
             if binding.input_vars[kind]:
@@ -403,12 +405,20 @@ class FmuComponent(Component):
                 self._getters.append((kind, raw[f"fmi2Get{kind}"], vrs, n, pointer))
 
     def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None:
+        """Set the inputs of each type whose values differ, bit for bit, from those last set:
+        an FMU keeps an input until it is set again (FMI 2.0, 4.2.4), so skipping an unchanged
+        batch changes nothing but saves a call (the drive's enable and direction, say, are
+        constant for most of a run)."""
         component = self._component
         for kind, function, vrs, n, values, pointer, slots, bus in self._setters:
-            np.take(bus, slots, out=values)
+            new = bus.take(slots)
+            if self._inputs_sent and new.tobytes() == values.tobytes():
+                continue
+            values[:] = new
             status = function(component, vrs, n, pointer)
             if status > 1:
                 raise self._failure(time, f"fmi2Set{kind}", status)
+        self._inputs_sent = True
 
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         component = self._component

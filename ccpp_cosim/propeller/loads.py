@@ -24,7 +24,8 @@ from ccpp_cosim.propeller.inflow import InflowState
 
 __all__ = ["Loads", "InflowState", "blade_azimuths", "blade_pitch_from_settings",
            "settings_from_blade_pitch", "steady_solution", "steady_inflow", "instantaneous",
-           "revolution_averaged", "revolution_averaged_rad", "averaged_with_inflow"]
+           "revolution_averaged", "revolution_averaged_rad", "averaged_with_inflow",
+           "harmonic_warm_start"]
 
 
 def _require_finite(**values: float) -> None:
@@ -88,11 +89,27 @@ def steady_solution(rotor: Rotor, omega: float, v_axial: float, collective: floa
         return (inflow, averaged_with_inflow(rotor, omega, v_axial, collective, 0.0, 0.0, inflow),
                 eq, None)
 
+    guess = jacobian = None
+    if previous is not None:
+        guess, jacobian = harmonic_warm_start(previous, previous_equilibrium, eq)
     solution = pitt_peters.steady_harmonics_revolution(
-        rotor, omega, v_axial, collective, cyclic1, cyclic2, eq,
-        None if previous is None else previous.x, None if previous is None else previous.jacobian)
+        rotor, omega, v_axial, collective, cyclic1, cyclic2, eq, guess, jacobian)
     inflow = InflowState(eq.v_b, solution.x[0], solution.x[1])
     return inflow, solution.loads, eq, solution
+
+
+def harmonic_warm_start(previous: pitt_peters.HarmonicSolution,
+                     previous_equilibrium: pitt_peters.Equilibrium | None,
+                     eq: pitt_peters.Equilibrium) -> tuple[tuple[float, float], tuple]:
+    """The previous harmonic solution as a starting point for the new one: the harmonic inflow
+    and the slope of the hub-moment forcing both scale with the induced velocity (≈ Ωr at fixed
+    settings, so with the mean inflow), by the ratio k of the new mean inflow to the old. The
+    solve converges from there in fewer evaluations than from the old point; its result is the
+    same to the solver's tolerance."""
+    old = 0.0 if previous_equilibrium is None else previous_equilibrium.v_mean
+    k = eq.v_mean / old if old != 0.0 and eq.v_mean * old > 0.0 else 1.0
+    x, jacobian = previous.x, previous.jacobian
+    return (x[0] * k, x[1] * k), tuple(k * value for value in jacobian)
 
 
 def steady_inflow(rotor: Rotor, omega: float, v_axial: float, collective: float,
