@@ -1,4 +1,4 @@
-"""Per-component cost of the default system: µs per 1 ms step, in process and through fmpy.
+"""Per-component cost of the default system: µs per communication step, in process and through fmpy.
 
 The default system (ccpp_cosim/systems/ccpp.toml: controller, BLDC, linkage, propeller) runs
 its own scenario — spin-up to 450 rpm, then the pitch step at 1 s under propeller load — once
