@@ -261,8 +261,17 @@ def solve_phi(rotor: Rotor, omega: float, v_axial: float, pitch: np.ndarray,
 def induced_from_phi(rotor: Rotor, omega: float, v_axial: float, phi: np.ndarray) -> np.ndarray:
     """Induced velocity v = |Ωr| tan φ' − V [m/s] at each station; zero where the section
     does not turn (rpm 0)."""
-    speed_t = abs(omega) * rotor.r
-    return np.where(speed_t < STILL_SECTION_SPEED, 0.0, speed_t * np.tan(phi) - v_axial)
+    return _induced(abs(float(omega)), float(v_axial), rotor.r,
+                    np.ascontiguousarray(phi, dtype=float))
+
+
+@njit(cache=True)
+def _induced(speed: float, v_axial: float, r: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    out = np.empty(r.size)
+    for k in range(r.size):
+        speed_t = speed * r[k]
+        out[k] = 0.0 if speed_t < STILL_SECTION_SPEED else speed_t * math.tan(phi[k]) - v_axial
+    return out
 
 
 def axisymmetric_inflow(rotor: Rotor, omega: float, v_axial: float,
