@@ -2,10 +2,12 @@
 
 Builds the FMU into a temporary folder, then runs each case at a 1 ms communication step: one
 setReal (v_ref, T_load), one fmi2DoStep and one getReal of the outputs a master would read, per
-step, through fmpy's raw FMI functions with preallocated ctypes arrays. Prints simulated seconds per
-wall second. Targets: switching mode at a 10 µs internal step ≥ 10×, average-value mode ≥ 30×.
+step, through fmpy's raw FMI functions with preallocated ctypes arrays. Cases: the switching mode
+at a 10 µs internal step and at its default (40 µs), the average-value and the first-order modes.
+Prints simulated seconds per wall second. Targets: switching mode at a 10 µs internal step ≥ 10×,
+average-value mode ≥ 30×.
 
-    python bench/bldc_speed.py [--seconds 2]
+    python bench/bldc_speed.py [--seconds 2] [--repeat 5]
 """
 
 from __future__ import annotations

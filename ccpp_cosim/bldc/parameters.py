@@ -13,9 +13,10 @@ defaults are this project's choices, justified in ``fmus/bldc/README.md``:
 - ``dt_internal = 40 µs``: the largest switching-mode step the reference's rule allows at the
   motor's top speed (≤ 1/40 of a commutation interval: 10/(6·953 rpm)/40 = 44 µs); below top speed
   the rule is applied at the present speed as well. The reference quotes 10 µs for an integrator
-  that steps over the commutation instants; this one ends its substeps on the Hall edges, so at
-  40 µs its mean torque is within 3·10⁻⁴ of a 1 µs run over the operating range
-  (``tests/test_bldc.py``), better than that integrator at 10 µs (3·10⁻⁴), at a quarter of the work.
+  that steps over the commutation instants; this one ends its substeps on the Hall edges and the
+  diodes' turn-off, so at 40 µs its mean torque is within 1·10⁻⁵ of a 1 µs run over the operating
+  range (``tests/test_bldc.py`` asserts < 3·10⁻⁴, that integrator's figure at 10 µs), with a
+  quarter of the substeps: 2–3× faster than at 10 µs (``bench/bldc_speed.py``).
 
 Amplitude convention: ke and kt are line-to-line constants. The per-phase trapezoid has amplitude
 E = ke·ω/2 and torque coefficient kt/2, so two phases in series at current I give a line-to-line

@@ -80,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     result = simulation.run(out, progress=not args.no_progress and sys.stderr.isatty(),
                             pacer=pacer)
     print(f"{spec.name}: {result.steps} steps to t = {result.end_time:g} s in "
-          f"{result.wall_time:.2f} s wall ({result.real_time_factor:.1f}x real time)")
+          f"{result.wall_time:.2f} s wall: {result.init_time:.2f} s to load and initialise, "
+          f"then {result.stepping_real_time_factor:.1f}x real time")
     if pacer is not None:
         print(f"pacing: {pacer.report().summary()}")
     print(f"results: {result.csv}")

@@ -55,12 +55,21 @@ class RunResult:
     message: str = ""
     pacing: dict[str, Any] = field(default_factory=dict)
     start_time: float = 0.0
+    #: Wall time [s] of the initialisation (loading the components, compiling their kernels on
+    #: a machine's first run, initialisation mode), included in ``wall_time``.
+    init_time: float = 0.0
 
     @property
     def real_time_factor(self) -> float:
-        """Simulated seconds per wall second."""
+        """Simulated seconds per wall second, initialisation included."""
         simulated = self.end_time - self.start_time
         return simulated / self.wall_time if self.wall_time > 0 else math.inf
+
+    @property
+    def stepping_real_time_factor(self) -> float:
+        """Simulated seconds per wall second of the stepping alone."""
+        stepping = self.wall_time - self.init_time
+        return (self.end_time - self.start_time) / stepping if stepping > 0 else math.inf
 
 
 def _start_value(var: VarInfo) -> float | int:
@@ -281,6 +290,7 @@ class Simulation:
         try:
             self.initialize()
             writer.write(time, self._record_values())
+            result.init_time = _time.perf_counter() - wall_start
             if pacer is not None:
                 pacer.start()
             for k in range(n_steps):
@@ -317,6 +327,7 @@ class Simulation:
             "system": result.system, "mode": result.mode, "algorithm": result.algorithm,
             "status": result.status, "message": result.message, "steps": result.steps,
             "end_time_s": result.end_time, "wall_time_s": result.wall_time,
+            "init_time_s": result.init_time,
             "step_s": self.system.step, "csv": result.csv.name, "pacing": result.pacing,
             "components": {name: c.kind for name, c in self.components.items()},
         }
