@@ -225,3 +225,29 @@ def test_every_scenario_loads_connects_and_plots_recorded_signals(name: str) -> 
     for plot in spec.plots:
         for panel in plot.panels:
             assert set(panel) <= recorded, (plot.title, set(panel) - recorded)
+
+
+def test_set_on_the_command_line_changes_an_event_value_and_a_parameter(tmp_path: Path) -> None:
+    """``run --set``: the speed setpoint event to 600 rpm and the in-process average motor; the
+    speed loop then holds 600 rpm (its stated tolerance), not the file's 450."""
+    code = cli_main(["run", "--mode", "in-process", "--stop-time", "1.0", "--no-plots",
+                     "--no-progress", "--out", str(tmp_path),
+                     "--set", "controller.speed_setpoint_rpm@0=600", "--set", "bldc.mode=1"])
+    assert code == 0
+    columns, _ = read_results(tmp_path / "ccpp.csv")
+    late = window(columns, 0.7, 1.0)
+    assert abs(columns["bldc.speed_rpm"][late].mean() - 600.0) <= SPEED_TOLERANCE * 600.0
+
+
+@pytest.mark.parametrize("setting, message", [
+    ("controller.speed_setpoint_rpm@5=600", "no such event"),
+    ("nosuch.x=1", "no component 'nosuch'"),
+    ("system.step=-1", "must be a positive number"),
+    ("bldc", "is not component.variable=value"),
+])
+def test_set_refuses_what_the_system_does_not_have_in_one_line(setting, message, tmp_path: Path,
+                                                               capsys) -> None:
+    code = cli_main(["run", "--set", setting, "--out", str(tmp_path), "--no-progress"])
+    error = capsys.readouterr().err.strip()
+    assert code != 0 and message in error and "\n" not in error
+    assert not (tmp_path / "ccpp.csv").exists()

@@ -23,6 +23,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--stop-time", type=float, default=None, help="override stop time [s]")
     parser.add_argument("--step", type=float, default=None,
                         help="override the communication step [s]")
+    parser.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                        help="set a parameter or start value (bldc.mode=0), the value of an "
+                             "event at its time (controller.speed_setpoint_rpm@0=600) or "
+                             "system.step / system.stop_time; VALUE is written as in TOML "
+                             "(600, 0.5, true, '\"text\"'); repeatable")
     parser.add_argument("--fmu-dir", type=Path, default=None,
                         help="use prebuilt FMUs from this folder (ccpp-cosim build)")
     parser.add_argument("--plot", metavar="SIGNALS", nargs="?", const="", default=None,
@@ -45,6 +50,55 @@ def _default_panels(signals: list[str]) -> list[list[str]]:
     return [group[i:i + 6] for group in panels.values() for i in range(0, len(group), 6)][:8]
 
 
+def _setting(text: str) -> tuple[str, object]:
+    """(name, value) of a ``--set NAME=VALUE``; the value parsed as a TOML value, else text."""
+    import tomllib
+
+    from ccpp_cosim.master.errors import SystemFileError
+
+    name, equals, raw = text.partition("=")
+    name = name.strip()
+    if not equals or "." not in name:
+        raise SystemFileError(None, "--set", f"{text!r} is not component.variable=value")
+    try:
+        value = tomllib.loads(f"value = {raw.strip()}")["value"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return name, value
+
+
+def _with_settings(spec, settings: list[str]):
+    """The system with the ``--set`` values applied (a one-line error for a name that is not
+    in it; a parameter a component lacks is refused when the component is set up)."""
+    from ccpp_cosim.master.errors import SystemFileError
+    from ccpp_cosim.master.spec import apply_values, event_index
+
+    values = dict(_setting(text) for text in settings)
+    components = {c.name for c in spec.components}
+    for name, value in values.items():
+        owner = name.partition(".")[0]
+        if owner == "system":
+            if name not in ("system.step", "system.stop_time"):
+                raise SystemFileError(None, "--set", f"{name}: only system.step and "
+                                      "system.stop_time can be set")
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
+                raise SystemFileError(None, "--set", f"{name} = {value!r} must be a positive "
+                                      "number [s]")
+        elif owner not in components:
+            raise SystemFileError(None, "--set", f"{name}: the system has no component "
+                                  f"{owner!r} (it has: {', '.join(sorted(components))})")
+        elif "@" in name:
+            try:
+                found = event_index(spec, name)
+            except ValueError:
+                found = None
+            if found is None:
+                times = sorted({f"{'.'.join(e.target)}@{e.time:g}" for e in spec.events})
+                raise SystemFileError(None, "--set", f"{name}: no such event (events: "
+                                      f"{', '.join(times) or 'none'})")
+    return apply_values(spec, values)
+
+
 def run(args: argparse.Namespace) -> int:
     from ccpp_cosim import systems
     from ccpp_cosim.master import Simulation, load_system
@@ -58,6 +112,8 @@ def run(args: argparse.Namespace) -> int:
     if args.system and args.scenario:
         raise SystemFileError(None, "--scenario", "give a system or a scenario, not both")
     spec = load_system(systems.resolve(args.scenario or args.system))
+    if args.set:
+        spec = _with_settings(spec, args.set)
     changes = {}
     if args.stop_time is not None:
         if not args.stop_time > spec.start_time:
