@@ -116,7 +116,8 @@ class _SteadyReference:
                                         InflowState(eq.v_b, x[0], x[1]))
             guess = jacobian = None
             if self.harmonics is not None:
-                guess, jacobian = propeller_loads.harmonic_warm_start(self.harmonics, self.eq, eq)
+                guess, jacobian = propeller_loads.harmonic_warm_start(self.harmonics,
+                                                                      self.key[0], omega)
             self.harmonics = pitt_peters.steady_harmonics(rotor, v_axial, eq, average, guess,
                                                           jacobian)
             inflow = InflowState(eq.v_b, *self.harmonics.x)

@@ -122,3 +122,26 @@ def test_closed_loop_outputs_equal_cold_solves_at_the_same_inputs() -> None:
         difference = max(abs(w[name] - c[name]) for w, c in zip(warm, cold))
         assert difference <= OUTPUT_TOLERANCE * scale, (name, difference / scale)
 
+
+
+@pytest.mark.parametrize("jacobian", [(1e3, 0.0, 0.0, 1e3), (-5.0, 40.0, -40.0, -5.0)])
+def test_a_misleading_warm_start_still_ends_on_the_steady_harmonics(jacobian) -> None:
+    """A carried-over Jacobian that points the wrong way (as after a kink where sections stall)
+    must not leave the solve unconverged: it restarts from a fresh one (both the compiled and
+    the generic path, which agree bit for bit)."""
+    rotor = PRESETS[0]()
+    omega, settings = 47.0, tuple(math.radians(v) for v in (20.0, 10.0, 0.0))
+    eq = pitt_peters.equilibrium(rotor, omega, 0.0, settings[0])
+    cold = pitt_peters.steady_harmonics_revolution(rotor, omega, 0.0, *settings, eq)
+    guess = (3.0 * cold.x[0], -2.0 * cold.x[1])
+    warm = pitt_peters.steady_harmonics_revolution(rotor, omega, 0.0, *settings, eq, guess,
+                                                   jacobian)
+    assert _harmonic_residual(rotor, omega, 0.0, settings, eq, warm.x) < 1e-7
+    size = max(map(abs, cold.x))
+    assert max(abs(a - b) for a, b in zip(warm.x, cold.x)) <= 10 * pitt_peters.HARMONIC_TOLERANCE * size
+
+    def averaged(x):
+        return revolution_loads(rotor, omega, 0.0, *settings, InflowState(eq.v_b, *x))
+
+    generic = pitt_peters.steady_harmonics(rotor, 0.0, eq, averaged, guess, jacobian)
+    assert generic.x == warm.x

@@ -73,14 +73,15 @@ def averaged_with_inflow(rotor: Rotor, omega: float, v_axial: float, collective:
 def steady_solution(rotor: Rotor, omega: float, v_axial: float, collective: float,
                    cyclic1: float, cyclic2: float,
                    previous: pitt_peters.HarmonicSolution | None = None,
-                   previous_equilibrium: pitt_peters.Equilibrium | None = None
+                   previous_equilibrium: pitt_peters.Equilibrium | None = None,
+                   previous_omega: float | None = None
                    ) -> tuple[InflowState, Loads, pitt_peters.Equilibrium,
                               pitt_peters.HarmonicSolution | None]:
     """Steady inflow and the revolution-averaged loads in it, for settings in rad: the
     axisymmetric momentum solution at the collective plus the steady Pitt–Peters first
     harmonics that the cyclic's hub moments sustain. ``previous`` (an earlier harmonic
-    solution) and ``previous_equilibrium`` warm-start the solves; the new harmonic solution is
-    returned (None without cyclic)."""
+    solution, at shaft speed ``previous_omega`` [rad/s]) and ``previous_equilibrium`` warm-start
+    the solves; the new harmonic solution is returned (None without cyclic)."""
     _require_finite(omega=omega, v_axial=v_axial, collective=collective, cyclic1=cyclic1,
                     cyclic2=cyclic2)
     eq = pitt_peters.equilibrium(rotor, omega, v_axial, collective, previous_equilibrium)
@@ -91,23 +92,25 @@ def steady_solution(rotor: Rotor, omega: float, v_axial: float, collective: floa
 
     guess = jacobian = None
     if previous is not None:
-        guess, jacobian = harmonic_warm_start(previous, previous_equilibrium, eq)
+        guess, jacobian = harmonic_warm_start(previous, previous_omega, omega)
     solution = pitt_peters.steady_harmonics_revolution(
         rotor, omega, v_axial, collective, cyclic1, cyclic2, eq, guess, jacobian)
     inflow = InflowState(eq.v_b, solution.x[0], solution.x[1])
     return inflow, solution.loads, eq, solution
 
 
-def harmonic_warm_start(previous: pitt_peters.HarmonicSolution,
-                     previous_equilibrium: pitt_peters.Equilibrium | None,
-                     eq: pitt_peters.Equilibrium) -> tuple[tuple[float, float], tuple]:
-    """The previous harmonic solution as a starting point for the new one: the harmonic inflow
-    and the slope of the hub-moment forcing both scale with the induced velocity (≈ Ωr at fixed
-    settings, so with the mean inflow), by the ratio k of the new mean inflow to the old. The
-    solve converges from there in fewer evaluations than from the old point; its result is the
-    same to the solver's tolerance."""
-    old = 0.0 if previous_equilibrium is None else previous_equilibrium.v_mean
-    k = eq.v_mean / old if old != 0.0 and eq.v_mean * old > 0.0 else 1.0
+def harmonic_warm_start(previous: pitt_peters.HarmonicSolution, previous_omega: float | None,
+                        omega: float) -> tuple[tuple[float, float], tuple]:
+    """The previous harmonic solution, solved at shaft speed ``previous_omega`` [rad/s], as the
+    starting point of the solve at ``omega`` [rad/s]: at fixed settings and advance speed the
+    harmonic inflow goes with the blade speed Ωr and so does the slope of the hub-moment forcing
+    with respect to it, so both are scaled by ω/ω_previous. Replaying the default closed loop,
+    that takes 1.9 evaluations per solve against 2.5 from the unscaled point (scaling by the
+    change of the mean inflow instead is worse than not scaling, when the collective moves); the
+    result is the same to the solver's tolerance."""
+    k = 1.0
+    if previous_omega is not None and previous_omega * omega > 0.0:
+        k = omega / previous_omega
     x, jacobian = previous.x, previous.jacobian
     return (x[0] * k, x[1] * k), tuple(k * value for value in jacobian)
 

@@ -195,7 +195,8 @@ class Propeller(Model):
         if (key != self._steady_key or self._steady is None) and not self._close_to_solved(key):
             inflow, averaged, eq, self._harmonics = propeller_loads.steady_solution(
                 self.rotor_geometry, self.omega, self.v_axial, *settings,
-                previous=self._harmonics, previous_equilibrium=self._eq)
+                previous=self._harmonics, previous_equilibrium=self._eq,
+                previous_omega=None if self._steady_key is None else self._steady_key[0])
             self._steady_key, self._steady = key, (inflow, averaged)
             self._eq_key, self._eq = key[:3], eq
             # inflow.mean(rotor) is area_mean of eq.v_b, which the equilibrium holds already.

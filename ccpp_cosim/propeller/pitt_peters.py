@@ -182,15 +182,21 @@ def steady_harmonics(rotor: Rotor, v_axial: float, eq: Equilibrium,
         if _newton_step(_NO_MATRIX, *f, *x, mass_flow_gain, amplitude_gain)[2] == _SOLVED:
             return HarmonicSolution(x, loads, _NO_MATRIX)
         jacobian = _finite_difference_jacobian(rotor, averaged, x, f)
-    for _ in range(MAX_NEWTON):
-        d1, d2, status = _newton_step(jacobian, *f, *x, mass_flow_gain, amplitude_gain)
-        if status != _STEP:
+    for attempt in range(2):
+        for _ in range(MAX_NEWTON):
+            d1, d2, status = _newton_step(jacobian, *f, *x, mass_flow_gain, amplitude_gain)
+            if status != _STEP:
+                break
+            x = (x[0] + d1, x[1] + d2)
+            loads = averaged(x)
+            f_new = harmonic_forcing(rotor, loads)
+            jacobian = _broyden_update(jacobian, d1, d2, *f, *f_new)
+            f = f_new
+        if status != _STEP or attempt:
             break
-        x = (x[0] + d1, x[1] + d2)
-        loads = averaged(x)
-        f_new = harmonic_forcing(rotor, loads)
-        jacobian = _broyden_update(jacobian, d1, d2, *f, *f_new)
-        f = f_new
+        # Not converged in MAX_NEWTON steps: the carried-over Jacobian misleads (the forcing has
+        # kinks where sections stall); once more from a fresh one at the point reached.
+        jacobian = _finite_difference_jacobian(rotor, averaged, x, f)
     return HarmonicSolution(x, loads, jacobian)
 
 
@@ -230,19 +236,32 @@ def _steady_harmonics_revolution(omega: float, v_axial: float, collective: float
     if not has_jacobian:
         if _newton_step(jac, f0, f1, x0, x1, mass_flow_gain, amplitude_gain)[2] == _SOLVED:
             return x0, x1, loads, jac
-        step = 1e-6 * max(abs(x0), abs(x1), fd_floor)
-        _, a0, a1 = _revolution_forcing(x0 + step, x1, *args)
-        _, b0, b1 = _revolution_forcing(x0, x1 + step, *args)
-        jac = ((a0 - f0) / step, (b0 - f0) / step, (a1 - f1) / step, (b1 - f1) / step)
-    for _ in range(MAX_NEWTON):
-        d1, d2, status = _newton_step(jac, f0, f1, x0, x1, mass_flow_gain, amplitude_gain)
-        if status != _STEP:
+        jac = _fd_forcing_jacobian(x0, x1, f0, f1, fd_floor, args)
+    status = _STEP
+    for attempt in range(2):
+        for _ in range(MAX_NEWTON):
+            d1, d2, status = _newton_step(jac, f0, f1, x0, x1, mass_flow_gain, amplitude_gain)
+            if status != _STEP:
+                break
+            x0, x1 = x0 + d1, x1 + d2
+            loads, n0, n1 = _revolution_forcing(x0, x1, *args)
+            jac = _broyden_update(jac, d1, d2, f0, f1, n0, n1)
+            f0, f1 = n0, n1
+        if status != _STEP or attempt:
             break
-        x0, x1 = x0 + d1, x1 + d2
-        loads, n0, n1 = _revolution_forcing(x0, x1, *args)
-        jac = _broyden_update(jac, d1, d2, f0, f1, n0, n1)
-        f0, f1 = n0, n1
+        jac = _fd_forcing_jacobian(x0, x1, f0, f1, fd_floor, args)   # as steady_harmonics
     return x0, x1, loads, jac
+
+
+@njit(cache=True)
+def _fd_forcing_jacobian(x0: float, x1: float, f0: float, f1: float, fd_floor: float,
+                         args: tuple) -> Matrix2:
+    """The forcing's Jacobian by forward differences from (f0, f1), the forcing at (x0, x1):
+    :func:`_finite_difference_jacobian`'s arithmetic."""
+    step = 1e-6 * max(abs(x0), abs(x1), fd_floor)
+    _, a0, a1 = _revolution_forcing(x0 + step, x1, *args)
+    _, b0, b1 = _revolution_forcing(x0, x1 + step, *args)
+    return ((a0 - f0) / step, (b0 - f0) / step, (a1 - f1) / step, (b1 - f1) / step)
 
 
 def steady_harmonics_revolution(rotor: Rotor, omega: float, v_axial: float, collective: float,
