@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -106,4 +105,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from ccpp_cosim.master.components import exit_process
+
+    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)

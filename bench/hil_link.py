@@ -113,4 +113,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from ccpp_cosim.master.components import exit_process
+
+    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)

@@ -116,4 +116,6 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from ccpp_cosim.master.components import exit_process
+
+    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)

@@ -170,7 +170,7 @@ def main() -> None:
                         f"{simulated[i, j]:.3f} / {TABLE_35[i, j]:.3f}"
                         for j in range(len(TABLE_35_PITCH))) + " |")
                 report.append("")
-                report.append(f"- simulated/measured at 5000 rpm: " + ", ".join(
+                report.append("- simulated/measured at 5000 rpm: " + ", ".join(
                     f"{p}° {ratio[4, j]:.2f}" for j, p in enumerate(TABLE_35_PITCH) if p))
             report.append("")
     out = FIGURES / "scenario-numbers.md"
@@ -182,4 +182,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from ccpp_cosim.master.components import exit_process
+
+    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)

@@ -229,8 +229,9 @@ def forget_fmu_resources() -> None:
     sys.path[:] = [p for p in sys.path if not os.path.isfile(os.path.join(p, "slavemodule.txt"))]
 
 
-def exit_process(code: int) -> None:
-    """End the process now, skipping native exit handlers, once FMU libraries were loaded.
+def exit_process(code: int | None, force: bool = False) -> None:
+    """End the process now, skipping native exit handlers, once FMU libraries were loaded
+    (through the master; ``force`` for a script that loaded them through fmpy itself).
 
     pythonfmu 0.7.0's shared library runs a finaliser at process exit (``finalizePythonInterpreter``,
     from ``_dl_fini``) that reads memory its own static destructors have already freed (valgrind
@@ -238,10 +239,11 @@ def exit_process(code: int) -> None:
     ("corrupted double-linked list", exit 134). Everything the run wrote is closed and flushed
     before this is called; nothing else is left to do at exit.
     """
+    code = code or 0
     remove_extractions()
     sys.stdout.flush()
     sys.stderr.flush()
-    if _NATIVE_LIBRARIES_LOADED:
+    if _NATIVE_LIBRARIES_LOADED or force:
         os._exit(code)
     raise SystemExit(code)
 

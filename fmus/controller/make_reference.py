@@ -142,4 +142,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from ccpp_cosim.master.components import exit_process
+
+    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)
