@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ccpp_cosim.master.spec import SystemSpec
 
 NAME = "run"
 HELP = "run a system file or built-in scenario (default: the CCPP default system)"
@@ -67,7 +71,7 @@ def _setting(text: str) -> tuple[str, object]:
     return name, value
 
 
-def _with_settings(spec, settings: list[str]):
+def _with_settings(spec: SystemSpec, settings: list[str]) -> SystemSpec:
     """The system with the ``--set`` values applied (a one-line error for a name that is not
     in it; a parameter a component lacks is refused when the component is set up)."""
     from ccpp_cosim.master.errors import SystemFileError
