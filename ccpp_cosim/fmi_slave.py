@@ -13,7 +13,6 @@ never starts on a model it cannot compute.
 from __future__ import annotations
 
 import ctypes
-import operator
 import sys
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -22,7 +21,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variab
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from ccpp_cosim.model import Model, ModelError, Variable
+from ccpp_cosim.model import Model, ModelError, Variable, values_getter
 
 _FMI_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 
@@ -176,10 +175,7 @@ class ModelSlave(ModelLifecycle, Fmi2Slave):
         key = (kind, tuple(vrs))
         getter = self._getters.get(key)
         if getter is None:
-            names = self._names_of(kind, vrs)
-            get = operator.attrgetter(*names) if names else (lambda model: ())
-            getter = (lambda model: (get(model),)) if len(names) == 1 else get
-            self._getters[key] = getter
+            getter = self._getters[key] = values_getter(self._names_of(kind, vrs))
         return getter(self.model)
 
     def get_real(self, vrs: list[int]) -> list[float]:

@@ -184,11 +184,18 @@ class Model:
             raise ModelError(f"{name} = {value!r} is outside [{low}, {high}]")
 
 
+def values_getter(names: Iterable[str]) -> Callable[[Any], tuple]:
+    """A function of a model returning the values of the attributes ``names``, always as a
+    tuple (one C-level attrgetter call, for per-step batches)."""
+    names = tuple(names)
+    if not names:
+        return lambda model: ()
+    get = operator.attrgetter(*names)
+    return (lambda model: (get(model),)) if len(names) == 1 else get
+
+
 @functools.cache
 def _real_inputs(cls: type[Model]) -> tuple[tuple[str, ...], Callable[[Model], tuple]]:
     """The names of ``cls``'s Real inputs and a function returning their values as a tuple."""
     names = tuple(v.name for v in cls.variables if v.causality == "input" and v.type == "Real")
-    if len(names) == 1:
-        get_one = operator.attrgetter(names[0])
-        return names, lambda model: (get_one(model),)
-    return names, (operator.attrgetter(*names) if names else (lambda model: ()))
+    return names, values_getter(names)

@@ -36,13 +36,12 @@ and rpm setpoint (in automatic modes); off, the allocation outputs hold their la
 from __future__ import annotations
 
 import math
-import operator
 from typing import ClassVar
 
 from ccpp_cosim.controller.pid import AntiWindup, PidGains, PidSettings
 from ccpp_cosim.controller.pitch_loop import PitchLoop, PitchSettings, target_displacements
 from ccpp_cosim.controller.speed_loop import SpeedLoop
-from ccpp_cosim.model import Model, ModelError, Variable, boolean, integer, real
+from ccpp_cosim.model import Model, ModelError, Variable, boolean, integer, real, values_getter
 
 #: Default speed gains: Ziegler–Nichols PI from a relay experiment on the project's motor model
 #: (ccpp_cosim.bldc.BldcMotor, average-value mode, torque-mode amplifier 2.5 A/V) under the
@@ -290,4 +289,4 @@ class CcppController(Model):
             self._samples_done += 1
 
 
-_speed_tunables = operator.attrgetter(*CcppController._SPEED_TUNABLES)
+_speed_tunables = values_getter(CcppController._SPEED_TUNABLES)

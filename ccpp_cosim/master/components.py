@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import atexit
 import ctypes
-import operator
 import os
 import shutil
 import sys
@@ -24,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ccpp_cosim.master.errors import SimulationError
-from ccpp_cosim.model import Model, ModelError
+from ccpp_cosim.model import Model, ModelError, values_getter
 
 BUS_TYPES = ("Real", "Integer", "Boolean")
 NUMPY_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
@@ -146,7 +145,7 @@ class ModelComponent(Component):
         self._inputs = [(kind, [v.name for v in binding.input_vars[kind]],
                          binding.input_slots[kind], kind == "Boolean") for kind in BUS_TYPES
                         if binding.input_vars[kind]]
-        self._outputs = [(kind, _getter([v.name for v in binding.output_vars[kind]]),
+        self._outputs = [(kind, values_getter(v.name for v in binding.output_vars[kind]),
                           binding.output_slots[kind]) for kind in BUS_TYPES
                          if binding.output_vars[kind]]
 
@@ -171,12 +170,6 @@ class ModelComponent(Component):
         close = getattr(self.model, "close", None)
         if callable(close):
             close()
-
-
-def _getter(names: list[str]):
-    """A function of a model returning the values of ``names``, always as a tuple."""
-    get = operator.attrgetter(*names)
-    return (lambda model: (get(model),)) if len(names) == 1 else get
 
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
