@@ -28,7 +28,7 @@ from numba import njit
 
 from ccpp_cosim.propeller.geometry import Rotor
 from ccpp_cosim.propeller.inflow import InflowState
-from ccpp_cosim.propeller.sections import section_forces_at
+from ccpp_cosim.propeller.sections import fluid_factors, section_forces_at
 
 
 @dataclass(frozen=True)
@@ -60,8 +60,8 @@ def _add_blade(sums: np.ndarray, omega: float, v_axial: float, cos_psi: float, s
     :func:`ccpp_cosim.propeller.sections.section_forces`, bit for bit)."""
     harmonic = (v_cos * cos_psi + v_sin * sin_psi) / radius
     forward, speed = omega >= 0.0, abs(omega)
-    density_per_viscosity, inverse_sound_speed = density / viscosity, 1.0 / speed_of_sound
-    half_density = 0.5 * density
+    density_per_viscosity, inverse_sound_speed, half_density = fluid_factors(
+        density, viscosity, speed_of_sound)
     fx_sum = ft_sum = fx_moment = ft_moment = 0.0
     for k in range(r.size):
         v_through = v_axial + v_axisymmetric[k] + harmonic * r[k]

@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit
 
 from ccpp_cosim.propeller.geometry import Rotor
-from ccpp_cosim.propeller.sections import inflow_angle, section_forces_at_angle
+from ccpp_cosim.propeller.sections import fluid_factors, section_forces_at_angle
 
 PHI_EDGE = 1e-6          # distance of the bracket's outer end from ±π/2 [rad]
 PHI_TOLERANCE = 1e-12    # bracket width at convergence [rad]
@@ -111,11 +111,11 @@ def _solve_stations(omega: float, v_axial: float, r: np.ndarray, chord: np.ndarr
                     airfoil: np.ndarray, phi_guess: np.ndarray) -> np.ndarray:
     phi_out = np.empty(r.size)
     forward, speed = omega >= 0.0, abs(omega)
-    density_per_viscosity, inverse_sound_speed = density / viscosity, 1.0 / speed_of_sound
-    half_density = 0.5 * density
+    density_per_viscosity, inverse_sound_speed, half_density = fluid_factors(
+        density, viscosity, speed_of_sound)
     for k in range(r.size):
         speed_t = speed * r[k]
-        phi0 = inflow_angle(v_axial, speed_t)
+        phi0 = math.atan2(v_axial, speed_t)
         phi_out[k] = phi0
         if speed_t < STILL_SECTION_SPEED:
             continue

@@ -10,7 +10,7 @@ Negative shaft speed is the reflection t → −t of the section frame: the same
 trailing edge first at pitch −θ; f_q then acts along +t.
 
 The arithmetic is split so that the loops over many sections (:mod:`elements`, :mod:`inflow`)
-compute what does not change from section to section once per call: :func:`section_forces` is
+compute what does not change from section to section once per call (:func:`fluid_factors`): :func:`section_forces` is
 :func:`section_forces_at` with those quantities (|Ω|, ρ/μ, 1/a, ½ρ) computed for one section,
 so both give the same result bit for bit. Re = (W c)·(ρ/μ) and M = W·(1/a).
 """
@@ -24,10 +24,13 @@ from numba import njit
 
 from ccpp_cosim.propeller.airfoil import qprop_coefficients_inline
 
+
 @njit(cache=True, inline="always")
-def inflow_angle(v_through: float, speed_t: float) -> float:
-    """φ = atan2(``v_through``, ``speed_t``) [rad], the section's inflow angle."""
-    return math.atan2(v_through, speed_t)
+def fluid_factors(density: float, viscosity: float,
+                  speed_of_sound: float) -> tuple[float, float, float]:
+    """(ρ/μ [s/m2], 1/a [s/m], ½ρ [kg/m3]): what :func:`section_forces_at` takes of the fluid,
+    computed once per loop over sections."""
+    return density / viscosity, 1.0 / speed_of_sound, 0.5 * density
 
 
 @njit(cache=True, inline="always")
@@ -40,7 +43,7 @@ def section_forces_at(forward: bool, speed_t: float, chord: float, v_through: fl
     ``density_per_viscosity`` ρ/μ [s/m2], ``inverse_sound_speed`` 1/a [s/m], ``half_density``
     ½ρ [kg/m3]."""
     return section_forces_at_angle(forward, speed_t, chord, v_through, local_pitch,
-                                   inflow_angle(v_through, speed_t), density_per_viscosity,
+                                   math.atan2(v_through, speed_t), density_per_viscosity,
                                    inverse_sound_speed, half_density, airfoil)
 
 
@@ -50,7 +53,7 @@ def section_forces_at_angle(forward: bool, speed_t: float, chord: float, v_throu
                             inverse_sound_speed: float, half_density: float,
                             airfoil: np.ndarray) -> tuple[float, float]:
     """:func:`section_forces_at` with the inflow angle ``phi`` = φ [rad] given (by a caller
-    that knows it, e.g. the inflow solve, whose unknown it is; else :func:`inflow_angle`)."""
+    that knows it, e.g. the inflow solve, whose unknown it is; else atan2(U, |Ω| r))."""
     w = math.sqrt(speed_t * speed_t + v_through * v_through)
     alpha = (local_pitch if forward else -local_pitch) - phi
     cl, cd = qprop_coefficients_inline(alpha, w * chord * density_per_viscosity,
@@ -70,5 +73,7 @@ def section_forces(omega: float, r: float, chord: float, v_through: float, pitch
     [m], axial through-flow ``v_through`` = V + v [m/s], local ``pitch`` [rad], fluid
     ``density`` [kg/m3], ``viscosity`` [Pa.s], ``speed_of_sound`` [m/s], QPROP ``airfoil``
     coefficients (:attr:`QpropAirfoil.params`)."""
+    density_per_viscosity, inverse_sound_speed, half_density = fluid_factors(
+        density, viscosity, speed_of_sound)
     return section_forces_at(omega >= 0.0, abs(omega) * r, chord, v_through, pitch,
-                             density / viscosity, 1.0 / speed_of_sound, 0.5 * density, airfoil)
+                             density_per_viscosity, inverse_sound_speed, half_density, airfoil)
