@@ -40,9 +40,11 @@ def static_friction_holds(t_e: float, t_load: float, p) -> bool:
 
 
 @kernel
-def stick(omega_before: float, omega_after: float, t_e: float, t_load: float, p) -> float:
-    """Speed after a step: zero if it crossed zero where static friction can hold the shaft."""
-    if omega_before * omega_after < 0.0 or omega_after == 0.0:
+def stick(omega_before: float, omega_after: float, t_e: float, t_load: float, p,
+          reached_zero: bool = False) -> float:
+    """Speed after a step: zero if it crossed zero, or the step was cut to end where it reaches
+    zero (``reached_zero``), and static friction can hold the shaft there."""
+    if reached_zero or omega_before * omega_after < 0.0 or omega_after == 0.0:
         if static_friction_holds(t_e, t_load, p):
             return 0.0
     return omega_after

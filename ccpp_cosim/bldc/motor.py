@@ -118,7 +118,7 @@ class BldcMotor(Model):
         mode = self.mode
         self._advance: Callable[..., None]
         if mode == SimulationMode.SWITCHING:
-            self._advance = lambda t, dt: advance_switching(self._x, self._p, self._u, t, dt, self._y)
+            self._advance = self._advance_switching
             self._outputs = switching_outputs
         elif mode == SimulationMode.AVERAGE:
             h = self.dt_average
@@ -138,13 +138,16 @@ class BldcMotor(Model):
             raise ModelError(f"dt = {dt!r} s must be positive and finite")
         self._check_inputs()
         self._load_inputs()
-        if self._advance(t, dt) is False:
+        self._advance(t, dt)
+        self._store_outputs()
+
+    def _advance_switching(self, t: float, dt: float) -> None:
+        if not advance_switching(self._x, self._p, self._u, t, dt, self._y):
             raise ModelError(
                 f"the switching model's internal steps vanish at shaft speed "
                 f"{self._x[ix.X_OMEGA]:.4g} rad/s (load torque {self.T_load:.4g} N.m): the motor "
                 f"is running away, as in an unstable co-simulation (a communication step too "
                 f"long for the load's coupling to the shaft?)")
-        self._store_outputs()
 
     # energy bookkeeping (J), for balances over a run
 

@@ -38,7 +38,7 @@ from ccpp_cosim.bldc.layout import (
     N_INTEGRATED, P_H, P_KE, P_KT, P_L, P_LOCK, P_PP, P_R, P_VBUS, U_DIR, U_ENABLE, U_TLOAD,
     U_VREF, X_IA, X_INT, X_OMEGA, X_THETA, X_TIME, Y_DUTY,
     Y_EA, Y_HA, Y_HALL_SPEED, Y_IA, Y_IDC, Y_PELEC, Y_TE, Y_THETA_E, Y_VA, Y_VN)
-from ccpp_cosim.bldc.mechanics import acceleration, static_friction_holds, stick, time_to_stop
+from ccpp_cosim.bldc.mechanics import acceleration, stick, time_to_stop
 from ccpp_cosim.bldc.parameters import STEPS_PER_COMMUTATION
 
 _MIN_STEP = 1e-12
@@ -285,10 +285,7 @@ def advance_switching(x, p, u, t0: float, dt: float, y) -> bool:
         for j in range(N_INTEGRATED):
             x[j] += stage[j]
         _end_freewheel(x, pattern, topology, v_bus)
-        if stops and static_friction_holds(extra[0], u[U_TLOAD], p):
-            x[X_OMEGA] = 0.0
-        else:
-            x[X_OMEGA] = stick(w, x[X_OMEGA], extra[0], u[U_TLOAD], p)
+        x[X_OMEGA] = stick(w, x[X_OMEGA], extra[0], u[U_TLOAD], p, stops)
         x[X_THETA] = wrap_angle(x[X_THETA])
         x[X_INT] = min(max(x[X_INT], -1.0), 1.0)
         t += h
