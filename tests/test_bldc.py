@@ -33,6 +33,13 @@ def started(**values) -> BldcMotor:
     return motor
 
 
+def test_defaults_are_the_papers_table_2():
+    # Table 2: kt 0.80057 N.m/A, ke 0.80195 V/rad/s, J 0.000465815875 kg.m2, 12 poles,
+    # R 0.8 ohm, L 4.65 mH.
+    assert (DEFAULTS.kt, DEFAULTS.ke, DEFAULTS.J) == (0.80057, 0.80195, 0.000465815875)
+    assert (DEFAULTS.poles, DEFAULTS.pole_pairs, DEFAULTS.R, DEFAULTS.L) == (12, 6, 0.8, 4.65e-3)
+
+
 @pytest.mark.parametrize("mode", [0, 1])
 @pytest.mark.parametrize("direction", [1, -1])
 def test_no_load_speed_is_duty_times_bus_over_ke(mode, direction):
@@ -41,7 +48,8 @@ def test_no_load_speed_is_duty_times_bus_over_ke(mode, direction):
     run(motor, 0.15)
     speed = run(motor, 0.02, record=("omega_m",))[:, 0].mean()
     expected = direction * (v_ref / 10.0) * V_BUS / KE
-    assert speed == pytest.approx(expected, rel=2e-3)
+    # Tighter than kt/ke − 1 = 1.7e-3 (Table 2), so the back-EMF constant is pinned: kt there fails.
+    assert speed == pytest.approx(expected, rel=2e-5)
 
 
 def test_first_order_mode_follows_thesis_eq_4_1():
@@ -60,16 +68,18 @@ def test_locked_rotor_voltage_mode_current_and_torque(mode):
     motor = started(mode=mode, v_ref=10 * duty, lock_rotor=True, theta_m_0=MID_SECTOR_0)
     run(motor, 0.05)  # > 8 L/R
     current = duty * V_BUS / (2 * R)  # two phases in series, no back-EMF at standstill
-    assert abs(motor.i_a) == pytest.approx(current, rel=2e-3)
-    assert motor.T_e == pytest.approx(KT * current, rel=2e-3)
+    # 0.05 s is 8.6 L/R: the current is within exp(−8.6) = 1.8e-4 of its final value, well inside
+    # 5e-4 < ke/kt − 1 = 1.7e-3, so ke in place of kt in the torque fails here.
+    assert abs(motor.i_a) == pytest.approx(current, rel=5e-4)
+    assert motor.T_e == pytest.approx(KT * current, rel=5e-4)
     assert motor.T_e == pytest.approx(KT * abs(motor.i_a), rel=1e-9)
 
 
 def test_locked_rotor_torque_mode_and_current_limit():
     motor = started(amp_mode=1, v_ref=4.0, lock_rotor=True, theta_m_0=MID_SECTOR_0)
     run(motor, 0.03)
-    assert abs(motor.i_a) == pytest.approx(DEFAULTS.k_ref * 4.0, rel=1e-3)
-    assert motor.T_e == pytest.approx(KT * DEFAULTS.k_ref * 4.0, rel=1e-3)
+    assert abs(motor.i_a) == pytest.approx(DEFAULTS.k_ref * 4.0, rel=5e-4)
+    assert motor.T_e == pytest.approx(KT * DEFAULTS.k_ref * 4.0, rel=5e-4)
     limited = started(v_ref=10.0, lock_rotor=True, theta_m_0=MID_SECTOR_0)
     run(limited, 0.03)  # full duty would drive V/(2R) = 50 A
     assert abs(limited.i_a) == pytest.approx(DEFAULTS.I_peak, rel=1e-2)
@@ -83,9 +93,10 @@ def test_energy_balance_over_a_start_under_load(kt):
     supplied = e["electrical_in"]
     used = e["copper"] + e["load"] + e["friction"] + e["stored_change"]
     assert supplied > 5.0
-    # kt != ke (Table 2) makes conversion 0.17 % non-conservative; kt = ke must balance exactly
-    tolerance = 1e-2 if kt != KE else 1e-4
-    assert used == pytest.approx(supplied, rel=tolerance)
+    # The converter takes ke·ω·i from the circuit and gives kt·i·ω to the shaft, so with kt != ke
+    # (Table 2) the books differ by exactly (ke/kt − 1) times the shaft's work; kt = ke balances.
+    shaft_work = e["load"] + e["friction"] + 0.5 * J * motor.omega_m**2
+    assert supplied - used == pytest.approx((KE / kt - 1.0) * shaft_work, abs=1e-5 * supplied)
 
 
 # (amp_mode, v_ref [V], T_load [N.m], omega_0 [rad/s]): voltage and current mode, from a fifth of
@@ -130,7 +141,7 @@ def test_average_and_switching_agree_on_mean_speed_in_torque_mode():
 
     expected = KT * DEFAULTS.k_ref * 1.0 / 0.04  # steady state against viscous load
     average = mean_speed(1)
-    assert average == pytest.approx(expected, rel=1e-3)
+    assert average == pytest.approx(expected, rel=1e-5)
     assert mean_speed(0) == pytest.approx(average, rel=1e-2)
 
 
@@ -195,6 +206,16 @@ def test_disabled_above_bus_speed_the_diodes_rectify_and_brake(mode):
     assert rows[:, 1].mean() < 0.0  # power flows back into the bus
     assert rows[-1, 2] < 1.3 * V_BUS / KE
     below = started(mode=mode, enable=False, omega_0=0.9 * V_BUS / KE)
+    assert np.abs(run(below, 0.002, dt=1e-4, record=("T_e",))).max() == 0.0
+
+
+@pytest.mark.parametrize("mode", [0, 1])
+def test_the_open_bridge_starts_to_rectify_exactly_where_the_line_back_emf_reaches_the_bus(mode):
+    # The diodes conduct once ke·ω (line-to-line back-EMF, flat top) exceeds V_bus: 5e-4 either
+    # side of V_bus/ke separates coasting from braking, finer than kt/ke − 1 = 1.7e-3 (Table 2).
+    above = started(mode=mode, enable=False, omega_0=(1 + 5e-4) * V_BUS / KE)
+    assert run(above, 0.002, dt=1e-4, record=("T_e",))[:, 0].min() < 0.0
+    below = started(mode=mode, enable=False, omega_0=(1 - 5e-4) * V_BUS / KE)
     assert np.abs(run(below, 0.002, dt=1e-4, record=("T_e",))).max() == 0.0
 
 

@@ -95,6 +95,35 @@ def test_setpoint_weights_set_the_kick_of_a_setpoint_step(b, c):
     assert u1 - u0 == pytest.approx(kp * b * step + c * kd / (tf + h) * step, rel=1e-12)
 
 
+@pytest.mark.parametrize("b, c", [(0.4, 0.3), (0.0, 0.7), (1.0, 1.0)])
+def test_weights_act_on_p_and_d_only_the_integral_sees_the_true_error_open_loop(b, c):
+    # Fixed r, measurement ramp y_k = y0 + s h k, no saturation: the sums in closed form,
+    #   P_k = Kp (b r − y_k),   I_k = Ki h Σ_{j<k} (r − y_j),
+    #   D_k = a D_{k−1} − (Kd/(Tf + h)) s h, D_0 = 0  →  D_k = −(Kd/(Tf + h)) s h (1 − a^k)/(1 − a).
+    kp, ki, kd, tf, h, r, y0, slope = 1.5, 40.0, 0.02, 4e-3, 1e-3, 2.0, 0.3, 5.0
+    pid = DiscretePid(settings(kp, ki, kd, h=h, b=b, c=c, t_filter=tf, anti_windup=AntiWindup.NONE))
+    k = np.arange(400)
+    y = y0 + slope * h * k
+    u = np.array([pid.update(r, float(y_k)) for y_k in y])
+    a = tf / (tf + h)
+    integral = ki * h * np.concatenate(([0.0], np.cumsum(r - y)[:-1]))
+    derivative = -kd / (tf + h) * slope * h * (1 - a**k) / (1 - a)
+    expected = kp * (b * r - y) + integral + derivative
+    assert np.max(np.abs(u - expected)) < 1e-11 * np.max(np.abs(expected))
+
+
+@pytest.mark.parametrize("b, c", [(0.3, 0.5), (0.0, 0.0)])
+def test_with_setpoint_weights_below_one_the_loop_still_settles_on_the_setpoint(b, c):
+    # Integral action on e = r − y removes the offset whatever b: y → r and u → r/K, so
+    # I → r/K − Kp (b − 1) r. An integral on b·r − y would settle at y = b·r instead.
+    K, T, h, kp, ki, r = 2.0, 0.2, 1e-3, 1.0, 15.0, 1.5
+    pid = DiscretePid(settings(kp, ki, 0.01, h=h, b=b, c=c, t_filter=0.01))
+    ys, us, integrals = run_loop(pid, ZohLag(K, T, h), np.full(8000, r))
+    assert ys[-1] == pytest.approx(r, rel=1e-6)
+    assert us[-1] == pytest.approx(r / K, rel=1e-6)
+    assert integrals[-1] == pytest.approx(r / K - kp * (b - 1.0) * r, rel=1e-6)
+
+
 def windup_run(scheme: AntiWindup, t_track: float = 0.05):
     # Unreachable setpoint: u saturates at 1, y → K·1 = 1 < r = 2, e → 1.
     h = 1e-3

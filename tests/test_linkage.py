@@ -3,6 +3,7 @@ published numbers."""
 
 import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -81,6 +82,82 @@ def test_settings_from_normalised_inverts_eq_6_to_10():
 
 
 # --- Table 1 polynomials ------------------------------------------------------------------------
+
+# Table 1 as printed in the paper's appendix, column by column (p_j0, p_j1, ...), typed from the
+# paper and not from the code: any digit the code's table gets wrong fails below.
+PAPER_TABLE_1 = {
+    1: """-0.000059371 -0.268200000 -0.001200000 0.347129630 -0.005824407 0.001195201
+          -0.003942054 0.032803922 0.005392157 0.065587464 -0.038000000 -0.118492308""",
+    2: """-0.000513070 -0.268044444 -0.300481481 -0.173296296 -0.006598452 -0.006716099
+          0.005323117 -0.028352941 -0.016411765 0.001509804 -0.056289459 -0.033406268
+          0.032882051 0.019374359 0.058512821 0.101774359""",
+    3: """-0.003414267 -0.269644444 0.300796296 -0.173648148 -0.002267316 -0.005483003
+          -0.011051630 0.028588235 -0.016254902 -0.005352941 0.058565242 -0.032764672
+          -0.033989744 0.019210256 0.059825641 -0.102635897""",
+}
+SEEDS = Path(__file__).resolve().parents[2] / "shared" / "seeds"
+SEED_PAPER = next(iter(sorted(SEEDS.glob("000_*.txt"))), None)
+
+
+def paper_coefficients(j: int) -> list[float]:
+    return [float(word) for word in PAPER_TABLE_1[j].split()]
+
+
+def test_table_1_coefficients_are_the_papers_digit_for_digit():
+    for j in (1, 2, 3):
+        assert list(polynomial.TABLE_1[j - 1]) == paper_coefficients(j)
+
+
+@pytest.mark.skipif(SEED_PAPER is None, reason="the seed paper (../shared/seeds) is not beside this clone")
+def test_table_1_transcription_is_the_seed_papers_appendix():
+    text = SEED_PAPER.read_text(encoding="utf-8")
+    table = text[text.index("Table 1 Numerical values"):text.index("Table 2 The parameters")]
+    rows = [line.split() for line in table.splitlines()
+            if line.strip() and all(w.lstrip("-").replace(".", "", 1).isdigit() for w in line.split())]
+    assert len(rows) == 16
+    columns = {1: [float(r[0]) for r in rows[:12]], 2: [float(r[1]) for r in rows[:12]]
+               + [float(r[0]) for r in rows[12:]], 3: [float(r[2]) for r in rows[:12]]
+               + [float(r[1]) for r in rows[12:]]}
+    for j in (1, 2, 3):
+        assert columns[j] == paper_coefficients(j)
+
+
+def eq_12_13(p: list[float], a: float, b: float, c: float) -> float:
+    """Eq. 12/13 written out term by term, as printed."""
+    return (p[0] + p[1] * a + p[2] * b + p[3] * c + p[4] * a**2 + p[5] * b**2 + p[6] * c**2
+            + p[7] * a * b + p[8] * a * c + p[9] * b * c + p[10] * b**3 + p[11] * c**3
+            + p[12] * a**2 * b + p[13] * a**2 * c + p[14] * b**2 * c + p[15] * b * c**2)
+
+
+def eq_11_as_decided(p: list[float], a: float, b: float, c: float) -> float:
+    """Eq. 11 with the term mapping polynomial.py decides (its ac² dropped, the last read b²c)."""
+    return (p[0] + p[1] * a + p[2] * b + p[3] * c + p[4] * a**2 + p[5] * b**2 + p[6] * c**2
+            + p[7] * a * c + p[8] * b * c + p[9] * c**3 + p[10] * a**2 * c + p[11] * b**2 * c)
+
+
+def test_displacements_are_eq_11_to_13_with_the_papers_coefficients():
+    rng = np.random.default_rng(11)
+    for a, b, c in rng.uniform(-1.0, 1.0, size=(200, 3)):
+        expected = (eq_11_as_decided(paper_coefficients(1), a, b, c),
+                    eq_12_13(paper_coefficients(2), a, b, c), eq_12_13(paper_coefficients(3), a, b, c))
+        assert polynomial.displacement_values(a, b, c) == pytest.approx(expected, rel=1e-13, abs=1e-15)
+
+
+def test_compiled_displacements_and_jacobian_are_eq_11_to_13_and_their_derivatives():
+    coefficients, exponents = polynomial.term_arrays()
+    values, rows = np.empty(3), np.empty((3, 3))
+    literal = (lambda x: eq_11_as_decided(paper_coefficients(1), *x),
+               lambda x: eq_12_13(paper_coefficients(2), *x), lambda x: eq_12_13(paper_coefficients(3), *x))
+    rng = np.random.default_rng(13)
+    h = 1e-6
+    for x in rng.uniform(-1.0, 1.0, size=(50, 3)):
+        polynomial.values_into(*x, coefficients, exponents, values)
+        polynomial.jacobian_into(*x, coefficients, exponents, rows)
+        assert values == pytest.approx([f(x) for f in literal], rel=1e-13, abs=1e-15)
+        central = [[(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(3)] for f in literal]
+        assert rows == pytest.approx(np.array(central), abs=1e-8)
+        assert np.array(polynomial.jacobian_rows(*x)) == pytest.approx(rows, rel=1e-13, abs=1e-15)
+
 
 def test_collective_alone_moves_all_three_actuators_alike():
     for coll in np.linspace(-29, 29, 13):

@@ -76,6 +76,20 @@ def test_jacobi_delays_each_link_by_one_step_against_gauss_seidel(tmp_path: Path
     assert np.max(np.abs(jacobi["lag3.y"] - gs["lag3.y"])) > 1e-3
 
 
+def test_gauss_seidel_follows_the_connections_not_the_declaration_order(tmp_path: Path) -> None:
+    # The chain declared downstream first: Gauss–Seidel must still step source, lag1, lag2, lag3
+    # (each sees its upstream's value of the same step), not lag3 first (a Jacobi-like delay).
+    ordered = lag_chain(str(LAG_WRAPPER), stop=0.3)
+    reversed_chain = {**ordered, "components": dict(reversed(list(ordered["components"].items()))),
+                      "connections": list(reversed(ordered["connections"]))}
+    assert list(reversed_chain["components"]) == ["lag3", "lag2", "lag1", "source"]
+    gs = run(ordered, tmp_path, "in-process", "ordered")
+    for mode in ("in-process", "fmu"):
+        backwards = run(reversed_chain, tmp_path, mode, f"reversed-{mode}")
+        for name in ("lag1.y", "lag2.y", "lag3.y"):
+            np.testing.assert_allclose(backwards[name], gs[name], rtol=0, atol=1e-15)
+
+
 def test_fmu_mode_equals_in_process_mode(tmp_path: Path) -> None:
     fmu = run(lag_chain(str(LAG_WRAPPER), stop=0.5), tmp_path, "fmu", "fmu")
     inproc = run(lag_chain(str(LAG_WRAPPER), stop=0.5), tmp_path, "in-process", "inproc")
