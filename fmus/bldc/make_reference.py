@@ -123,14 +123,14 @@ def mode_comparison() -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
+def main(out: Path) -> None:
     with tempfile.TemporaryDirectory(prefix="ccpp_bldc_ref_") as tmp:
         fmu = build_fmu(fmu_source(HERE / "ccpp_bldc_fmu.py"), Path(tmp))
         switching = run(fmu, 0)
         average = run(fmu, 1)
         first_order = run(fmu, 2)
-    write_csv(switching, HERE / "reference" / "CcppBldc_ref.csv")
-    plot(switching, average, first_order, HERE / "bldc_step_response.png")
+    write_csv(switching, out / "reference" / "CcppBldc_ref.csv")
+    plot(switching, average, first_order, out / "bldc_step_response.png")
     steady = switching["time"] > 0.25
     print(f"mean speed 250-300 ms: switching {switching['speed_rpm'][steady].mean():.2f} rpm, "
           f"average-value {average['speed_rpm'][average['time'] > 0.25].mean():.2f} rpm")
@@ -138,6 +138,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    from ccpp_cosim.master.components import exit_process
+    from ccpp_cosim.reference_script import run_script
 
-    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)
+    run_script(main, HERE, __doc__)

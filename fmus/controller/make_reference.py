@@ -126,22 +126,22 @@ def plot(result: np.ndarray, path: Path) -> None:
     plt.close(fig)
 
 
-def main() -> None:
+def main(out: Path) -> None:
     with tempfile.TemporaryDirectory(prefix="ccpp_controller_") as tmp:
         source = fmu_source(HERE / "ccpp_controller_fmu.py")
         fmu = build_fmu(source, Path(tmp))
         result = run(fmu)
-        reference = HERE / "reference"
+        reference = out / "reference"
         reference.mkdir(exist_ok=True)
         sampled = result[::DECIMATE]
         header = ",".join(sampled.dtype.names)
         columns = np.column_stack([sampled[name].astype(float) for name in sampled.dtype.names])
         np.savetxt(reference / f"{source.model_identifier}_ref.csv", columns, delimiter=",",
                    header=header, comments="", fmt="%.7g")
-        plot(result, HERE / "controller_steps.png")
+        plot(result, out / "controller_steps.png")
 
 
 if __name__ == "__main__":
-    from ccpp_cosim.master.components import exit_process
+    from ccpp_cosim.reference_script import run_script
 
-    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)
+    run_script(main, HERE, __doc__)

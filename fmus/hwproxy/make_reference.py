@@ -106,17 +106,17 @@ def plot(result: np.ndarray, path: Path) -> None:
     print(f"largest difference to the direct run: {worst_speed:.4f} rpm, {1e3 * worst_pot:.3f} mV")
 
 
-def main() -> None:
+def main(out: Path) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         fmu = build_fmu(fmu_source(HERE / "ccpp_hwproxy_fmu.py"), Path(tmp))
         result = run(fmu)
-    csv = HERE / "reference" / "CcppHardwareProxy_ref.csv"
+    csv = out / "reference" / "CcppHardwareProxy_ref.csv"
     write_csv(result, csv)
-    plot(result, HERE / "hwproxy_demo.png")
-    print(f"wrote {csv} and {HERE / 'hwproxy_demo.png'}")
+    plot(result, out / "hwproxy_demo.png")
+    print(f"wrote {csv} and {out / 'hwproxy_demo.png'}")
 
 
 if __name__ == "__main__":
-    from ccpp_cosim.master.components import exit_process
+    from ccpp_cosim.reference_script import run_script
 
-    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)
+    run_script(main, HERE, __doc__)

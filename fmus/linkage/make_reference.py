@@ -68,14 +68,14 @@ def plot(result: np.ndarray, path: Path) -> None:
     plt.close(fig)
 
 
-def main() -> None:
+def main(out: Path) -> None:
     result = run()
-    (HERE / "reference").mkdir(exist_ok=True)
-    write_csv(str(HERE / "reference" / "CcppLinkage_ref.csv"), result)
-    plot(result, HERE / "linkage_fig13.png")
+    (out / "reference").mkdir(exist_ok=True)
+    write_csv(str(out / "reference" / "CcppLinkage_ref.csv"), result)
+    plot(result, out / "linkage_fig13.png")
 
 
 if __name__ == "__main__":
-    from ccpp_cosim.master.components import exit_process
+    from ccpp_cosim.reference_script import run_script
 
-    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)
+    run_script(main, HERE, __doc__)

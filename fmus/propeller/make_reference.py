@@ -86,20 +86,20 @@ def plot(result: np.ndarray, path: Path) -> None:
     plt.close(fig)
 
 
-def main() -> None:
+def main(out: Path) -> None:
     with tempfile.TemporaryDirectory(prefix="ccpp_propeller_ref_") as tmp:
         fmu = build_fmu(fmu_source(HERE / "ccpp_propeller_fmu.py"), Path(tmp))
         result = simulate_fmu(str(fmu), stop_time=STOP, step_size=STEP,
                               output_interval=OUTPUT_INTERVAL, input=demo_inputs(),
                               start_values={"inflow_model": 1}, output=OUTPUTS)
-    csv = HERE / "reference" / "CcppPropeller_ref.csv"
+    csv = out / "reference" / "CcppPropeller_ref.csv"
     csv.parent.mkdir(exist_ok=True)
     write_csv(str(csv), result)
-    plot(result, HERE / "propeller_demo.png")
-    print(f"wrote {csv} ({csv.stat().st_size / 1e3:.0f} kB) and {HERE / 'propeller_demo.png'}")
+    plot(result, out / "propeller_demo.png")
+    print(f"wrote {csv} ({csv.stat().st_size / 1e3:.0f} kB) and {out / 'propeller_demo.png'}")
 
 
 if __name__ == "__main__":
-    from ccpp_cosim.master.components import exit_process
+    from ccpp_cosim.reference_script import run_script
 
-    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)
+    run_script(main, HERE, __doc__)

@@ -85,7 +85,7 @@ def plot(runs: dict[str, tuple[np.ndarray, np.ndarray]], path: Path) -> None:
     plt.close(fig)
 
 
-def main() -> None:
+def main(out: Path) -> None:
     thrust_map = RotorThrustMap(rotor=1, airfoil=0, pitch_min=0.0, pitch_max=20.0,
                                 omega_table=5000 * math.pi / 30)
     with tempfile.TemporaryDirectory(prefix="ccpp_vehicle_") as tmp:
@@ -98,17 +98,17 @@ def main() -> None:
         for name in OUTPUTS[1:]:
             columns[f"{name}_{tag}"] = result[name]
         columns[f"omega_{tag}"] = speeds
-    reference = HERE / "reference"
+    reference = out / "reference"
     reference.mkdir(exist_ok=True)
     table = np.column_stack([np.asarray(v, dtype=float) for v in columns.values()])[::DECIMATE]
     np.savetxt(reference / f"{source.model_identifier}_ref.csv", table, delimiter=",",
                header=",".join(columns), comments="", fmt="%.7g")
-    plot(runs, HERE / "vehicle_altitude.png")
+    plot(runs, out / "vehicle_altitude.png")
     for tag, (result, _) in runs.items():
         print(f"{tag} pitch: IAE {result['iae'][-1]:.3f} m.s, final z {result['z'][-1]:.3f} m")
 
 
 if __name__ == "__main__":
-    from ccpp_cosim.master.components import exit_process
+    from ccpp_cosim.reference_script import run_script
 
-    exit_process(main(), force=True)   # past pythonfmu's exit-time finaliser (see there)
+    run_script(main, HERE, __doc__)
