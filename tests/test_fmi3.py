@@ -37,15 +37,7 @@ EXCITATION = {
 NEEDS_RIG = {"hwproxy"}  # stops at initialisation without its rig
 
 
-def _sources():
-    try:
-        catalog = discover()
-    except Exception:
-        catalog = {}
-    return {"lag": fmu_source(LAG_WRAPPER), **catalog}
-
-
-SOURCES = _sources()
+SOURCES = {"lag": fmu_source(LAG_WRAPPER), **discover()}  # a broken discovery is a collection error
 
 
 @pytest.fixture(scope="module")

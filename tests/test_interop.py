@@ -112,7 +112,7 @@ def built(tmp_path_factory) -> dict[str, Path | Exception]:
     results: dict[str, Path | Exception] = {}
     for name, script in scripts.items():
         results[name] = build_fmu(fmu_source(script), root / "fmus")
-    for name, source in discover().items():
+    for name, source in PROJECT_FMUS.items():
         try:
             results[name] = build_fmu(source, root / "fmus")
         except Exception as error:  # reported by the tests of that FMU only
@@ -120,14 +120,11 @@ def built(tmp_path_factory) -> dict[str, Path | Exception]:
     return results
 
 
-def _project_fmu_names() -> list[str]:
-    try:
-        return sorted(discover())
-    except Exception:
-        return []
-
-
-ALL_FMUS = ["interop_step", *_project_fmu_names()]
+PROJECT_FMUS = discover()  # a broken discovery is a collection error, not fewer cases
+ALL_FMUS = ["interop_step", *sorted(PROJECT_FMUS)]
+# The hardware proxy stops at initialisation without its rig: it cannot run alone in a host, so
+# its host runs are skipped by name (tests/test_hil_system.py runs it against the rig emulator).
+NEEDS_RIG = {PROJECT_FMUS["hwproxy"].model_identifier}
 
 
 def fmu_of(built: dict[str, Path | Exception], name: str) -> Path:
@@ -151,12 +148,11 @@ def excitation(fmu: Path, name: str) -> dict[str, float]:
 
 def reference(fmu: Path, dt: float, steps: int,
               start: dict[str, float] | None = None) -> interop.Trajectory:
-    """Our result (fmpy); an FMU that cannot run alone (the hardware proxy needs its rig) is
-    skipped: there is nothing to compare."""
-    try:
-        return interop.run_fmpy(fmu, dt, steps, start)
-    except Exception as error:
-        pytest.skip(f"{fmu.name} does not run alone in fmpy ({error})")
+    """Our result (fmpy); an FMU that does not run is a failure, except the one that needs the
+    rig (``NEEDS_RIG``), skipped by name: there is nothing to compare without it."""
+    if fmu.stem in NEEDS_RIG:
+        pytest.skip(f"{fmu.name} needs the rig (or the rig emulator) to run")
+    return interop.run_fmpy(fmu, dt, steps, start)
 
 
 def assert_not_at_rest(result: interop.Trajectory) -> None:
