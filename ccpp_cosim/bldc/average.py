@@ -8,8 +8,12 @@ State: equivalent current i [A] (positive-sense: positive i gives positive torqu
 θm [rad], amplifier integrator, energy accumulators. Enabled: u_line = direction · d · V_bus with
 the same amplifier as the switching model (measured current direction·i). Disabled: all switches
 open, the current freewheels against the bus through two diodes (u_line = −V_bus·sign i) until it
-reaches zero; it flows again only if the back-EMF exceeds the bus (|ke ω| > V_bus, rectification).
-RK4 at ``dt_average``.
+reaches zero (the substep ends there); it flows again only if the back-EMF exceeds the bus
+(|ke ω| > V_bus, rectification). RK4 at ``dt_average``.
+
+Bus power: u_line·i less the commutation energy the diodes return to the bus
+(:func:`commutation_return_power`), so that the energy balance closes and the bus current and
+efficiency are the switching model's (fmus/bldc/README.md, "Energy").
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from ccpp_cosim.bldc.hall import record_edge
 from ccpp_cosim.bldc.layout import (
     P_KE, P_KT, P_L, P_LOCK, P_PP, P_R, P_VBUS, U_DIR, U_ENABLE, U_TLOAD, U_VREF,
     X_E_CU, X_E_FRIC, X_E_IN, X_E_LOAD, X_IA, X_INT, X_OMEGA, X_THETA, X_TIME)
-from ccpp_cosim.bldc.mechanics import acceleration, stick
+from ccpp_cosim.bldc.mechanics import acceleration, stick, time_to_stop
 from ccpp_cosim.bldc.phases import reduced_outputs
 
 
@@ -89,10 +93,26 @@ def commutation_drop_rate(i_torque: float, omega_fwd: float, duty: float, p) -> 
 
 
 @kernel
+def commutation_return_power(i: float, drop: float, p) -> float:
+    """Mean power [W] the commutations send back into the bus (≤ 0: drawn negatively), at
+    equivalent current ``i`` [A] and commutation drop rate ``drop`` [A/s] (the signed term of
+    di/dt, :func:`commutation_drop_rate`).
+
+    The drop is the current the off-going phase carries out of the conducting pair at each
+    commutation: it runs on through the freewheel diode of the opposite rail (a phase leaving
+    the − rail into the + rail, and the reverse), against the bus voltage, until it has died.
+    In the switching model this is the negative V_bus·i_k of that phase in the bus power; there
+    is no other loss at commutation (ideal switches and diodes). The pair's magnetic energy L·i²
+    falls at −2L·i·drop on that account, and the bus takes it back."""
+    return 2.0 * p[P_L] * i * drop
+
+
+@kernel
 def _rates(i: float, omega: float, x_int: float, p, u, diode_u: float):
     """Right-hand side at (i [A], ω [rad/s], integrator [1]): returns
     ((di/dt, dω/dt, dθ/dt, d x_int/dt, P_in, P_copper, P_load, P_friction), (T_e, u_line, duty,
-    conducting))."""
+    conducting, P_in)); P_in [W] is the power from the bus: u_line·i less what the commutations
+    return to it."""
     r2 = 2.0 * p[P_R]
     t_e = p[P_KT] * i
     t_load = u[U_TLOAD]
@@ -100,16 +120,18 @@ def _rates(i: float, omega: float, x_int: float, p, u, diode_u: float):
     accel, t_f = acceleration(omega, t_e, t_load, p)
     if conducting:
         di = (u_line - r2 * i - p[P_KE] * omega) / (2.0 * p[P_L])
+        p_in = u_line * i
         if u[U_ENABLE] != 0.0:
             direction = 1.0 if u[U_DIR] > 0.0 else -1.0
-            di += direction * commutation_drop_rate(direction * i, direction * omega, duty, p)
-        p_in = u_line * i
+            drop = direction * commutation_drop_rate(direction * i, direction * omega, duty, p)
+            di += drop
+            p_in += commutation_return_power(i, drop, p)
     else:
         di = 0.0
         p_in = 0.0
     dtheta = 0.0 if p[P_LOCK] != 0.0 else omega
     return ((di, accel, dtheta, rate, p_in, r2 * i * i, t_load * omega, t_f * omega),
-            (t_e, u_line, duty, conducting))
+            (t_e, u_line, duty, conducting, p_in))
 
 
 @kernel
@@ -135,6 +157,14 @@ def advance_average(x, p, u, t0: float, dt: float, h_max: float, y) -> None:
             x[X_OMEGA] = w
             diode_u = _diode_voltage(x, p)
         k1 = _rates(i, w, xi, p, u, diode_u)[0]
+        if diode_u != 0.0 and i * k1[0] < 0.0 and -i / k1[0] < h:
+            # end just past the diode's turn-off, as the switching model does: stepping over
+            # it would drive the current through zero against the bus and then drop it
+            h = max(-i / k1[0] * (1.0 + 1e-3), 1e-12)
+        t_stop = time_to_stop(w, k1[1], p)
+        stops = t_stop <= h
+        if stops:  # Coulomb friction brings the shaft to rest within the substep: end there
+            h = max(t_stop, 1e-12)
         k2 = _rates(i + 0.5 * h * k1[0], w + 0.5 * h * k1[1], xi + 0.5 * h * k1[3], p, u,
                     diode_u)[0]
         k3 = _rates(i + 0.5 * h * k2[0], w + 0.5 * h * k2[1], xi + 0.5 * h * k2[3], p, u,
@@ -150,7 +180,7 @@ def advance_average(x, p, u, t0: float, dt: float, h_max: float, y) -> None:
             energies[j] += sixth * (k1[4 + j] + 2.0 * k2[4 + j] + 2.0 * k3[4 + j] + k4[4 + j])
         if diode_u != 0.0 and i * diode_u > 0.0:
             i = 0.0
-        w = stick(omega_before, w, extra[0], u[U_TLOAD], p)
+        w = stick(omega_before, w, extra[0], u[U_TLOAD], p, stops)
         th = wrap_angle(th)
         xi = min(max(xi, -1.0), 1.0)
         new_sector = sector_of_angle(pp * th)
@@ -174,5 +204,6 @@ def advance_average(x, p, u, t0: float, dt: float, h_max: float, y) -> None:
 def average_outputs(x, p, u, y) -> None:
     """Outputs ``y`` consistent with state ``x`` and inputs ``u``."""
     diode_u = 0.0 if u[U_ENABLE] != 0.0 else _diode_voltage(x, p)
-    t_e, u_line, duty, conducting = _rates(x[X_IA], x[X_OMEGA], x[X_INT], p, u, diode_u)[1]
-    reduced_outputs(x, p, x[X_IA], u_line, conducting, duty, t_e, y)
+    t_e, u_line, duty, conducting, p_bus = _rates(x[X_IA], x[X_OMEGA], x[X_INT], p, u,
+                                                  diode_u)[1]
+    reduced_outputs(x, p, x[X_IA], u_line, conducting, duty, t_e, p_bus, y)

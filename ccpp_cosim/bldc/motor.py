@@ -160,13 +160,16 @@ class BldcMotor(Model):
                 "friction": x[ix.X_E_FRIC], "stored_change": self.stored_energy() - self._w0}
 
     def stored_energy(self) -> float:
-        """Kinetic ½Jω² plus magnetic ½L Σ i² [J] (2L i² for the equivalent current)."""
+        """Kinetic ½Jω² plus magnetic ½L Σ i² [J] (L i² for the equivalent current, in series
+        through two phases; none in the first-order mode, which has no inductance)."""
         x = self._x
         kinetic = 0.5 * self.J * x[ix.X_OMEGA] ** 2
         if self.mode == SimulationMode.SWITCHING:
             magnetic = 0.5 * self.L * float(np.sum(x[ix.X_IA:ix.X_IA + 3] ** 2))
-        else:
+        elif self.mode == SimulationMode.AVERAGE:
             magnetic = self.L * x[ix.X_IA] ** 2
+        else:
+            magnetic = 0.0
         return kinetic + magnetic
 
     # internals

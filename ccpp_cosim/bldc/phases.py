@@ -18,8 +18,9 @@ from ccpp_cosim.bldc.layout import (
 
 @kernel
 def reduced_outputs(x, p, i_eq: float, u_line: float, conducting: bool, duty: float,
-                    t_e: float, y) -> None:
-    """Write outputs ``y`` from the equivalent current ``i_eq`` [A] and line voltage [V]."""
+                    t_e: float, p_bus: float, y) -> None:
+    """Write outputs ``y`` from the equivalent current ``i_eq`` [A], line voltage [V] and the
+    power ``p_bus`` [W] the drive draws from the bus."""
     theta_e = wrap_angle(p[P_PP] * x[X_THETA])
     shapes = emf_shapes(theta_e)
     sa, sb, sc = phase_pattern(hall_sector(theta_e), 1.0, True)
@@ -34,10 +35,9 @@ def reduced_outputs(x, p, i_eq: float, u_line: float, conducting: bool, duty: fl
     y[Y_HA] = ha
     y[Y_HA + 1] = hb
     y[Y_HA + 2] = hc
-    p_elec = u_line * i_eq if conducting else 0.0
     y[Y_TE] = t_e
-    y[Y_PELEC] = p_elec
-    y[Y_IDC] = p_elec / p[P_VBUS]
+    y[Y_PELEC] = p_bus
+    y[Y_IDC] = p_bus / p[P_VBUS]
     y[Y_THETA_E] = theta_e
     y[Y_HALL_SPEED] = hall_speed(x, p, x[X_TIME])
     y[Y_DUTY] = duty
