@@ -1,0 +1,45 @@
+"""The scratch copy of the repository that scripts/mutation_run.py and scripts/known_mistakes.py
+change: a copy of the working tree or of a commit, so the working tree is never touched."""
+
+from __future__ import annotations
+
+import io
+import shutil
+import subprocess
+import tarfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def describe(commit: str | None) -> str:
+    """What a copy was made from: the commit's full id, or "working tree"."""
+    if commit is None:
+        return "working tree"
+    found = subprocess.run(["git", "rev-parse", "--verify", f"{commit}^{{commit}}"], cwd=REPO,
+                           capture_output=True, text=True)
+    if found.returncode != 0:
+        raise ValueError(f"no commit {commit!r} in {REPO}")
+    return found.stdout.strip()
+
+
+def copy_repository(destination: Path, commit: str | None = None) -> None:
+    """A fresh copy of the working tree (tracked and untracked-but-not-ignored files), or of a
+    commit's tree: the copy is what gets mutated, never the working tree."""
+    if destination.exists():
+        shutil.rmtree(destination)
+    destination.mkdir(parents=True)
+    if commit is not None:
+        archive = subprocess.run(["git", "archive", "--format=tar", commit], cwd=REPO,
+                                 capture_output=True)
+        if archive.returncode != 0:
+            raise ValueError(f"no commit {commit!r}: {archive.stderr.decode().strip()}")
+        with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
+            tar.extractall(destination, filter="data")
+        return
+    listing = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                             cwd=REPO, capture_output=True, check=True).stdout.decode()
+    for name in filter(None, listing.split("\0")):
+        if (REPO / name).is_file():
+            (destination / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO / name, destination / name)
