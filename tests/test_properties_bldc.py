@@ -111,8 +111,8 @@ def steady_bus(mode: int, values: dict, settle: float = 0.3, window: float = 0.1
 def test_average_mode_bus_power_and_efficiency_match_the_switching_model(values: dict) -> None:
     """The switching model is the truth: the commutation energy the average mode takes out of
     its current goes back to the bus (through the off-going phase's diode), so its bus power
-    is u_line·i less that; booked as a loss instead, the bus power was 6–10 % high and the
-    efficiency 5–9 points low at these points."""
+    is u_line·i less that. Booked at u_line·i, the efficiency was 2.5–8.4 points low at these
+    points and the bus power up to 10 % high."""
     p_sw, _, eta_sw, speed_sw = steady_bus(0, values)
     p_av, i_dc_av, eta_av, speed_av = steady_bus(1, values)
     assert speed_av == pytest.approx(speed_sw, rel=1.5e-2)  # the range the comparison is for

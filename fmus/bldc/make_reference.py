@@ -3,8 +3,8 @@
 Demo (voltage mode, default parameters): reference step 0 → 7 V at 10 ms, load torque step
 0 → 2 N.m at 150 ms, 0.3 s; the switching mode, with the average-value and first-order modes' speed
 beside it. Writes ``reference/CcppBldc_ref.csv`` (switching run, every second 0.1 ms sample) and
-``bldc_step_response.png`` next to this script, and prints the README's table comparing the
-steady speed of the switching and average-value modes.
+``bldc_step_response.png`` next to this script, and prints the README's tables comparing the
+steady speed, the energy balance, the bus power and the efficiency of the modes.
 
     python fmus/bldc/make_reference.py
 """
@@ -98,16 +98,30 @@ OPERATING_POINTS = (
 )
 
 
-def steady_speed(mode: int, values: dict) -> float:
-    """Mean speed [rad/s] over 0.3–0.4 s, in process."""
+def steady_state(mode: int, values: dict) -> dict[str, float]:
+    """Over 0.3–0.4 s, in process: mean ``speed`` [rad/s]; the energies [J] of
+    :meth:`BldcMotor.energies` over the window (``electrical_in``, ``copper``, ``load``,
+    ``friction``, ``stored_change``); ``bus_power`` [W] and ``efficiency`` (load + friction)
+    / electrical input [1] from them."""
     motor = BldcMotor(mode=mode, **values)
     motor.initialize(0.0)
     speeds = []
+    before = {}
     for k in range(400):
+        if k == 300:
+            before = motor.energies()
         motor.step(k * 1e-3, 1e-3)
         if k >= 300:
             speeds.append(motor.omega_m)
-    return float(np.mean(speeds))
+    after = motor.energies()
+    window = {name: after[name] - before[name] for name in after}
+    return {"speed": float(np.mean(speeds)), **window,
+            "bus_power": window["electrical_in"] / 0.1,
+            "efficiency": (window["load"] + window["friction"]) / window["electrical_in"]}
+
+
+def _label(values: dict) -> str:
+    return ", ".join(f"{k} = {v:g}" for k, v in values.items())
 
 
 def mode_comparison() -> str:
@@ -115,11 +129,35 @@ def mode_comparison() -> str:
     lines = ["| operating point | switching [rpm] | average-value [rpm] | difference |",
              "| --- | --- | --- | --- |"]
     for values in OPERATING_POINTS:
-        switching = steady_speed(0, values) * 60 / (2 * np.pi)
-        average = steady_speed(1, values) * 60 / (2 * np.pi)
-        label = ", ".join(f"{k} = {v:g}" for k, v in values.items())
-        lines.append(f"| {label} | {switching:.1f} | {average:.1f} | "
+        switching = steady_state(0, values)["speed"] * 60 / (2 * np.pi)
+        average = steady_state(1, values)["speed"] * 60 / (2 * np.pi)
+        lines.append(f"| {_label(values)} | {switching:.1f} | {average:.1f} | "
                      f"{100 * (average - switching) / switching:+.2f} % |")
+    return "\n".join(lines)
+
+
+def energy_comparison() -> str:
+    """Markdown tables: the energy balance of each mode at the issue's point (7 V, 1.36 N.m,
+    1.7 A), and the bus power and efficiency of the average-value mode against the switching
+    model at the operating points of :func:`mode_comparison`."""
+    lines = ["| mode (v_ref = 7, T_load = 1.36, 0.3–0.4 s) | electrical in [J] | copper [J] | "
+             "load [J] | friction [J] | stored [J] | in − rest |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for mode, name in enumerate(("switching", "average-value", "first-order")):
+        e = steady_state(mode, {"v_ref": 7.0, "T_load": 1.36})
+        rest = e["copper"] + e["load"] + e["friction"] + e["stored_change"]
+        lines.append(f"| {name} | {e['electrical_in']:.4f} | {e['copper']:.4f} | "
+                     f"{e['load']:.4f} | {e['friction']:.4f} | {e['stored_change']:.4f} | "
+                     f"{100 * (e['electrical_in'] - rest) / e['electrical_in']:+.3f} % |")
+    lines += ["", "| operating point | bus power switching [W] | average-value [W] | difference | "
+              "efficiency switching | average-value |", "| --- | --- | --- | --- | --- | --- |"]
+    for values in OPERATING_POINTS:
+        switching, average = steady_state(0, values), steady_state(1, values)
+        lines.append(f"| {_label(values)} | {switching['bus_power']:.2f} | "
+                     f"{average['bus_power']:.2f} | "
+                     f"{100 * (average['bus_power'] / switching['bus_power'] - 1):+.2f} % | "
+                     f"{100 * switching['efficiency']:.2f} % | "
+                     f"{100 * average['efficiency']:.2f} % |")
     return "\n".join(lines)
 
 
@@ -135,6 +173,8 @@ def main(out: Path) -> None:
     print(f"mean speed 250-300 ms: switching {switching['speed_rpm'][steady].mean():.2f} rpm, "
           f"average-value {average['speed_rpm'][average['time'] > 0.25].mean():.2f} rpm")
     print(mode_comparison())
+    print()
+    print(energy_comparison())
 
 
 if __name__ == "__main__":
