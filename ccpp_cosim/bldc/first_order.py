@@ -39,7 +39,7 @@ def speed_demand(p, u) -> float:
 def _torque(omega: float, omega_des: float, p, u) -> tuple[float, float]:
     """(T_e [N.m], friction torque [N.m]) the speed trajectory needs at ``omega`` [rad/s]."""
     t_load = u[U_TLOAD]
-    drive = p[P_J] * p[P_KG] * (omega_des - omega)
+    drive = p[P_J] * (p[P_KG] * (omega_des - omega))
     t_f = friction_torque(omega, drive, p)
     return drive + t_load + t_f, t_f
 
