@@ -18,7 +18,7 @@ from xml.etree import ElementTree as ET
 
 from pythonfmu.builder import FmuBuilder
 
-from ccpp_cosim.export import finish_fmu
+from ccpp_cosim.export import Runtime, finish_fmu
 from ccpp_cosim.fmi_slave import ModelSlave, is_model_slave
 from ccpp_cosim.model import Model
 from ccpp_cosim.units import base_unit
@@ -159,8 +159,9 @@ def _check_pythonfmu() -> None:
                          "imports the installed pythonfmu")
 
 
-def build_fmu(source: FmuSource, out_dir: Path) -> Path:
-    """Build one FMU into ``out_dir`` and return its path."""
+def build_fmu(source: FmuSource, out_dir: Path, runtime: Runtime = "ccpp") -> Path:
+    """Build one FMU into ``out_dir`` and return its path. ``runtime``: the project's FMI
+    runtime (``"ccpp"``) or pythonfmu's own binary (``"pythonfmu"``, for comparisons)."""
     _check_pythonfmu()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -169,21 +170,23 @@ def build_fmu(source: FmuSource, out_dir: Path) -> Path:
         package = _copy_package(tmp_path)
         documentation = _documentation(source, tmp_path)
         try:
-            fmu = FmuBuilder.build_FMU(source.script, dest=out_dir, project_files=[package],
-                                       documentation_folder=documentation)
+            fmu = FmuBuilder.build_FMU(
+                source.script, dest=out_dir, project_files=[package],
+                documentation_folder=documentation,
+                canHandleVariableCommunicationStepSize=source.model_class.step_sequence_invariant)
         except Exception as error:
             raise BuildError(f"{source.script}: pythonfmu build failed: {error}") from error
     fmu = Path(fmu)
     _rewrite_description(fmu, source.model_class)
-    finish_fmu(fmu, source.model_identifier)
+    finish_fmu(fmu, source.model_identifier, runtime=runtime)
     return fmu
 
 
 def build_all(out_dir: Path, names: list[str] | None = None,
-              root: Path = FMU_SOURCES) -> list[Path]:
+              root: Path = FMU_SOURCES, runtime: Runtime = "ccpp") -> list[Path]:
     sources = discover(root)
     unknown = sorted(set(names or []) - set(sources))
     if unknown:
         raise BuildError(f"unknown FMU {', '.join(unknown)} (known: {', '.join(sources)})")
     selected = [sources[name] for name in (names or sources)]
-    return [build_fmu(source, out_dir) for source in selected]
+    return [build_fmu(source, out_dir, runtime) for source in selected]

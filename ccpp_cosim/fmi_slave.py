@@ -4,10 +4,14 @@ Each ``fmus/<name>/<unique>_fmu.py`` script subclasses :class:`ModelSlave` and n
 class; everything else (variables, units, error handling) is here, once.
 
 Error statuses available from a pythonfmu slave: a ``do_step`` that returns False gives
-fmi2Discard, a Python exception gives fmi2Fatal. Bad input during a step is logged as an error
-naming the variable and the value and the step returns Discard; bad parameters are refused at
-``exitInitializationMode`` with an exception (Fatal) that carries the same message, so a run
-never starts on a model it cannot compute.
+fmi2Discard, a Python exception gives fmi2Error in the project's runtime
+(:mod:`ccpp_cosim.export.runtime`; fmi2Fatal in pythonfmu's binary). Bad input during a step, a
+step longer than the model's ``max_communication_step``, or a step whose outputs are not finite
+is logged as an error naming the variable and the value, and the step returns Discard; bad
+parameters (or non-finite initial outputs) are refused at ``exitInitializationMode`` with an
+exception that carries the same message, so a run never starts on a model it cannot compute.
+
+Outputs are ``initial="calculated"``: the models compute them in ``initialize``.
 """
 
 from __future__ import annotations
@@ -41,11 +45,11 @@ def _fmi_variable(var: Variable, model: Model) -> Any:
         kwargs["variability"] = (Fmi2Variability.continuous if var.type == "Real"
                                  else Fmi2Variability.discrete)
         if var.causality == "output":
-            kwargs["initial"] = Fmi2Initial.exact
+            kwargs["initial"] = Fmi2Initial.calculated  # computed by initialize()
     name = var.name
     return _FMI_CLASSES[var.type](
         name,
-        start=var.start,
+        start=None if var.causality == "output" else var.start,
         getter=lambda: getattr(model, name),
         setter=lambda value: setattr(model, name, value),
         **kwargs,
@@ -84,6 +88,7 @@ class ModelLifecycle:
     instance_name: str
     _start_time: float
     _warning_status: ClassVar[Any]
+    _discard_status: ClassVar[Any]
     _error_status: ClassVar[Any]
 
     def _log_model_warnings(self) -> None:
@@ -96,6 +101,7 @@ class ModelLifecycle:
     def exit_initialization_mode(self) -> None:
         try:
             self.model.initialize(self._start_time)
+            self.model.require_finite_outputs()
         except ModelError as error:
             self.log(f"{self.instance_name}: {error}", self._error_status)
             raise
@@ -104,13 +110,15 @@ class ModelLifecycle:
     def do_step(self, current_time: float, step_size: float) -> bool:
         if not step_size > 0:
             self.log(f"{self.instance_name}: communication step {step_size!r} s must be positive",
-                     self._error_status)
+                     self._discard_status)
             return False
         try:
+            self.model.require_step_within_bounds(step_size)
             self.model.step(current_time, step_size)
-        except ModelError as error:
+            self.model.require_finite_outputs()
+        except (ModelError, OverflowError, ZeroDivisionError) as error:
             self.log(f"{self.instance_name} at t = {current_time:.9g} s: {error}",
-                     self._error_status)
+                     self._discard_status)
             return False
         self._stepped(current_time + step_size)
         self._log_model_warnings()
@@ -129,6 +137,7 @@ class ModelSlave(ModelLifecycle, Fmi2Slave):
     """pythonfmu slave around one model instance; subclasses set ``model_class``."""
 
     _warning_status = Fmi2Status.warning
+    _discard_status = Fmi2Status.discard
     _error_status = Fmi2Status.error
 
     model_class: ClassVar[type[Model]]

@@ -118,6 +118,13 @@ class Model:
     #: Communication step and stop time a demo run of this model uses (s).
     default_step: ClassVar[float] = 1e-3
     default_stop_time: ClassVar[float] = 1.0
+    #: Longest communication step (s) the model accepts: the FMU refuses a longer one (Discard)
+    #: rather than run for a time nobody can wait for or cancel. 10 s bounds the costliest model
+    #: (the BLDC's 40 µs substeps, about 0.7 s of wall time per simulated second at speed).
+    max_communication_step: ClassVar[float] = 10.0
+    #: Whether results depend only on the communication points, not on the step sequence
+    #: between them (the FMI flag canHandleVariableCommunicationStepSize is set from it).
+    step_sequence_invariant: ClassVar[bool] = False
 
     def __init__(self, **values: Any) -> None:
         for var in self.variables:
@@ -159,6 +166,19 @@ class Model:
             if isinstance(value, float) and not math.isfinite(value):
                 raise ModelError(f"{name} = {value!r} is not finite")
 
+    def require_finite_outputs(self) -> None:
+        """ModelError naming the first Real output that is NaN or infinite."""
+        names, values_of = _real_outputs(type(self))
+        if names and not all(map(math.isfinite, values_of(self))):
+            self.require_finite(names)
+
+    def require_step_within_bounds(self, dt: float) -> None:
+        """ModelError when ``dt`` [s] exceeds the model's ``max_communication_step``."""
+        limit = type(self).max_communication_step
+        if not dt <= limit:
+            raise ModelError(f"communication step {dt!r} s exceeds {type(self).__name__}'s "
+                             f"max_communication_step of {limit!r} s")
+
     def require_finite_inputs(self) -> None:
         """ModelError naming the first Real input that is NaN or infinite (a per-step check:
         the values are fetched in one attrgetter call, and searched only when one fails)."""
@@ -194,8 +214,19 @@ def values_getter(names: Iterable[str]) -> Callable[[Any], tuple]:
     return (lambda model: (get(model),)) if len(names) == 1 else get
 
 
+def _real_variables(cls: type[Model], causality: Causality
+                    ) -> tuple[tuple[str, ...], Callable[[Model], tuple]]:
+    names = tuple(v.name for v in cls.variables if v.causality == causality and v.type == "Real")
+    return names, values_getter(names)
+
+
 @functools.cache
 def _real_inputs(cls: type[Model]) -> tuple[tuple[str, ...], Callable[[Model], tuple]]:
     """The names of ``cls``'s Real inputs and a function returning their values as a tuple."""
-    names = tuple(v.name for v in cls.variables if v.causality == "input" and v.type == "Real")
-    return names, values_getter(names)
+    return _real_variables(cls, "input")
+
+
+@functools.cache
+def _real_outputs(cls: type[Model]) -> tuple[tuple[str, ...], Callable[[Model], tuple]]:
+    """The names of ``cls``'s Real outputs and a function returning their values as a tuple."""
+    return _real_variables(cls, "output")

@@ -35,9 +35,11 @@ def _source_hash(folder: Path) -> str:
     return digest.hexdigest()
 
 
-def cache_dir(subpackage: str) -> Path:
-    """Folder of this package version's compiled kernels of one subpackage."""
-    return CACHE_ROOT / __version__ / subpackage
+def cache_dir(subpackage: str, namespace: str = "") -> Path:
+    """Folder of this package version's compiled kernels of one subpackage; ``namespace``: the
+    module namespace of an FMU's copy (ccpp_cosim.export.runtime_boot), whose module names the
+    cached kernels refer to."""
+    return CACHE_ROOT / __version__ / namespace / subpackage
 
 
 def _subpackage(path: Path) -> str | None:
@@ -58,13 +60,15 @@ class PackageKernelCacheLocator(caching._CacheLocator):
         self._py_file = py_file
         self._lineno = py_func.__code__.co_firstlineno
         self._subpackage = subpackage
+        module = py_func.__module__ or ""
+        self._namespace = module[:module.index(".ccpp_cosim.")] if ".ccpp_cosim." in module else ""
         folder = str(Path(py_file).resolve().parent)
         if folder not in self._stamps:
             self._stamps[folder] = _source_hash(Path(folder))
         self._stamp = self._stamps[folder]
 
     def get_cache_path(self) -> str:
-        return str(cache_dir(self._subpackage))
+        return str(cache_dir(self._subpackage, self._namespace))
 
     def get_source_stamp(self) -> str:
         return self._stamp

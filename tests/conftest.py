@@ -29,6 +29,16 @@ def pytest_unconfigure(config: pytest.Config) -> None:
         exit_process(status)
 
 
+@pytest.fixture(autouse=True)
+def _fmpy_default_logger():
+    """After each test, fmpy's logger proxy points at its default printer again, not at a
+    freed simulate_fmu logger (ccpp_cosim.export.fmpy_logger says why)."""
+    yield
+    from ccpp_cosim.export.fmpy_logger import restore_default_logger
+
+    restore_default_logger()
+
+
 @pytest.fixture(scope="session")
 def native_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The native C test FMU, compiled with gcc and packed as an .fmu."""

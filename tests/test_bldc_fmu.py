@@ -65,12 +65,13 @@ _CHILD = textwrap.dedent("""
     import json, sys
     from fmpy import simulate_fmu
     simulate_fmu(sys.argv[1], stop_time=0.002, output_interval=1e-3, start_values={"v_ref": 1.0})
-    kernel = sys.modules["ccpp_cosim.bldc.switching"].advance_switching
-    stats = kernel.stats
+    # the FMU's copy of the module (under the FMU's module namespace)
+    module = next(m for name, m in sys.modules.items() if name.endswith("ccpp_cosim.bldc.switching"))
+    stats = module.advance_switching.stats
     print(json.dumps({"hits": sum(stats.cache_hits.values()),
                       "misses": sum(stats.cache_misses.values()),
                       "cache": stats.cache_path,
-                      "file": sys.modules["ccpp_cosim.bldc.switching"].__file__}))
+                      "file": module.__file__}))
 """)
 
 

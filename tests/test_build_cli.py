@@ -45,7 +45,8 @@ def test_every_fmu_carries_its_code_units_and_documentation(built: Path) -> None
             if real is not None and real.get("unit"):
                 assert real.get("unit") in defined, (fmu.name, scalar.get("name"))
             if scalar.get("causality") == "output":
-                assert scalar.get("initial") == "exact", (fmu.name, scalar.get("name"))
+                # computed in initialisation: calculated, and listed as an initial unknown
+                assert scalar.get("initial") == "calculated", (fmu.name, scalar.get("name"))
 
 
 def test_validate_without_fmus_says_to_build_first(tmp_path: Path, capsys) -> None:

@@ -27,7 +27,8 @@ from fmpy.validation import validate_fmu
 
 from ccpp_cosim.build import build_fmu, discover, fmu_source
 from ccpp_cosim.export import description_problems, interop
-from ccpp_cosim.export.native_loader import REAL_BINARY_SUFFIX, find_compiler, with_native_loader
+from ccpp_cosim.export.native_loader import (REAL_BINARY_SUFFIX, RUNTIME_SUFFIX, find_compiler,
+                                             with_native_loader)
 
 REPO = Path(__file__).resolve().parents[1]
 C_HOST_SOURCE = REPO / "tests" / "c_host" / "fmi2_host.c"
@@ -200,7 +201,11 @@ def test_fmutool_check_passes(built, name):
 @pytest.mark.parametrize("name", ALL_FMUS)
 def test_capability_flags_are_honest(built, name):
     cosim = read_model_description(str(fmu_of(built, name))).coSimulation
-    assert cosim.canHandleVariableCommunicationStepSize  # the models take any dt > 0
+    # variable steps only where the model declares its results independent of the step
+    # sequence (tests/test_fmi_runtime.py shows the vehicle's are not)
+    model = PROJECT_FMUS[name].model_class if name in PROJECT_FMUS else None
+    assert cosim.canHandleVariableCommunicationStepSize == bool(
+        model is not None and model.step_sequence_invariant)
     assert not cosim.canGetAndSetFMUstate
     assert not cosim.canSerializeFMUstate
     assert cosim.needsExecutionTool  # a Python installation
@@ -208,15 +213,20 @@ def test_capability_flags_are_honest(built, name):
 
 @pytest.mark.parametrize("name", ALL_FMUS)
 def test_loader_replaces_only_the_linux_binary(built, name):
+    """linux64: the loader and the project's runtime behind it, no pythonfmu binary; win64 is
+    left as pythonfmu made it."""
     fmu = fmu_of(built, name)
     identifier = read_model_description(str(fmu)).coSimulation.modelIdentifier
     with zipfile.ZipFile(fmu) as archive:
-        real = archive.read(f"binaries/linux64/{identifier}{REAL_BINARY_SUFFIX}")
+        names = set(archive.namelist())
+        runtime = archive.read(f"binaries/linux64/{identifier}{RUNTIME_SUFFIX}")
         loader = archive.read(f"binaries/linux64/{identifier}.so")
         windows = archive.read(f"binaries/win64/{identifier}.dll")
-    assert real == (PYTHONFMU_BINARIES / "linux64" / "libpythonfmu-export.so").read_bytes()
+    pythonfmu = (PYTHONFMU_BINARIES / "linux64" / "libpythonfmu-export.so").read_bytes()
+    assert f"binaries/linux64/{identifier}{REAL_BINARY_SUFFIX}" not in names
     assert windows == (PYTHONFMU_BINARIES / "win64" / "pythonfmu-export.dll").read_bytes()
-    assert loader[:4] == b"\x7fELF" and loader != real
+    assert loader[:4] == b"\x7fELF" and loader != pythonfmu
+    assert runtime[:4] == b"\x7fELF" and runtime not in (loader, pythonfmu)
 
 
 FMI2_COSIMULATION_FUNCTIONS = (
@@ -243,7 +253,7 @@ def test_without_compiler_the_fmu_keeps_pythonfmus_binary(built, monkeypatch):
     fmu = fmu_of(built, "interop_step")
     with zipfile.ZipFile(fmu) as archive:
         entries = [(info, archive.read(info)) for info in archive.infolist()
-                   if not info.filename.endswith(REAL_BINARY_SUFFIX)]
+                   if not info.filename.endswith((REAL_BINARY_SUFFIX, RUNTIME_SUFFIX))]
     monkeypatch.setattr("ccpp_cosim.export.native_loader.find_compiler", lambda: None)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -327,12 +337,10 @@ def test_pythonfmu_binary_alone_fails_in_a_clean_native_host(built, c_host, tmp_
     plain = tmp_path / fmu.name
     with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(plain, "w") as target:
         for info in source.infolist():
-            if info.filename == "binaries/linux64/CcppInteropStep.so":
-                continue
-            data = source.read(info)
-            if info.filename.endswith(REAL_BINARY_SUFFIX):
-                info.filename = "binaries/linux64/CcppInteropStep.so"
-            target.writestr(info, data)
+            if not info.filename.startswith("binaries/linux64/"):
+                target.writestr(info, source.read(info))
+        target.write(PYTHONFMU_BINARIES / "linux64" / "libpythonfmu-export.so",
+                     "binaries/linux64/CcppInteropStep.so")
     with pytest.raises(RuntimeError, match="_Py_NoneStruct"):
         interop.run_c_host(c_host, plain, 0.01, 1)
 

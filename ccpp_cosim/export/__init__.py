@@ -1,28 +1,51 @@
-"""Making the built FMUs run in other tools: description completion and the native loader.
+"""Making the built FMUs run in other tools: description completion, the project's FMI runtime
+and the native loader in front of it.
 
 :func:`finish_fmu` is the one post-build step :func:`ccpp_cosim.build.build_fmu` calls.
 """
 
 from __future__ import annotations
 
+import tempfile
 import zipfile
 from pathlib import Path
+from typing import Literal
 
 from ccpp_cosim.export.description import complete_description, description_problems
-from ccpp_cosim.export.native_loader import NativeLoaderError, PythonRecord, with_native_loader
+from ccpp_cosim.export.native_loader import (NativeLoaderError, PythonRecord, find_compiler,
+                                             with_native_loader)
+from ccpp_cosim.export.requirements import REQUIREMENTS, requirements_text
+from ccpp_cosim.export.runtime import compile_runtime, module_namespace
+
+Runtime = Literal["ccpp", "pythonfmu"]
+RUNTIMES: tuple[Runtime, ...] = ("ccpp", "pythonfmu")
 
 __all__ = ["finish_fmu", "complete_description", "description_problems", "NativeLoaderError",
-           "PythonRecord"]
+           "PythonRecord", "RUNTIMES", "Runtime"]
 
 
-def finish_fmu(fmu: Path, model_identifier: str, python: PythonRecord | None = None) -> Path:
-    """Complete the model description and put the native loader into the FMU, in place."""
+def finish_fmu(fmu: Path, model_identifier: str, python: PythonRecord | None = None,
+               runtime: Runtime = "ccpp") -> Path:
+    """Complete the model description and put the native loader and the linux64 runtime (the
+    project's, or pythonfmu's binary) into the FMU, in place."""
+    if runtime not in RUNTIMES:
+        raise ValueError(f"unknown FMU runtime {runtime!r} (known: {', '.join(RUNTIMES)})")
     fmu = Path(fmu)
     with zipfile.ZipFile(fmu) as archive:
         entries = [(info, archive.read(info)) for info in archive.infolist()]
     entries = [(info, complete_description(data) if info.filename == "modelDescription.xml"
                 else data) for info, data in entries]
-    entries = with_native_loader(entries, model_identifier, python)
+    if all(info.filename != REQUIREMENTS for info, _ in entries):
+        text = requirements_text({info.filename: data for info, data in entries})
+        entries.append((zipfile.ZipInfo(REQUIREMENTS, entries[0][0].date_time),
+                        text.encode("utf-8")))
+    compiled = None
+    if runtime == "ccpp" and find_compiler() is not None:
+        files = {info.filename: data for info, data in entries}
+        with tempfile.TemporaryDirectory(prefix="ccpp_runtime_") as tmp:
+            compiled = compile_runtime(files["modelDescription.xml"], module_namespace(files),
+                                       Path(tmp) / "runtime.so", python).read_bytes()
+    entries = with_native_loader(entries, model_identifier, python, compiled)
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
         for info, data in entries:
             archive.writestr(info, data)

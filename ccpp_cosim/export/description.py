@@ -5,7 +5,10 @@ What an importing tool expects and pythonfmu does not write:
 - an explicit unit on every Real variable: dimensionless ones get ``unit="1"`` (defined in
   ``UnitDefinitions`` with an all-zero ``BaseUnit``), so "dimensionless" is not read as "unknown";
   FMI 2.0 has no unit attribute on Integer and Boolean variables;
-- ``version``, ``license`` and a ``generationTool`` naming ccpp-cosim as well as PythonFMU.
+- ``version``, ``license`` and a ``generationTool`` naming ccpp-cosim as well as PythonFMU;
+- ``ModelStructure/InitialUnknowns``: every output that is ``initial="calculated"`` or
+  ``"approx"`` (computed in initialisation), as FMI 2.0 requires (dependencies not stated: on
+  everything).
 
 ``description_problems`` lists what is still missing (a variable without description, a Real
 without unit, no default experiment, no documentation entry point, a claim of state handling) so
@@ -31,9 +34,28 @@ def _unit_definitions(root: ET.Element) -> ET.Element:
     return definitions
 
 
+def _initial_unknowns(root: ET.Element) -> None:
+    """List the outputs computed during initialisation in ``InitialUnknowns``."""
+    structure = root.find("ModelStructure")
+    if structure is None:
+        structure = ET.SubElement(root, "ModelStructure")
+    indices = [str(k) for k, scalar in enumerate(root.iter("ScalarVariable"), start=1)
+               if scalar.get("causality") == "output"
+               and scalar.get("initial", "calculated") in ("calculated", "approx")]
+    old = structure.find("InitialUnknowns")
+    if old is not None:
+        structure.remove(old)
+    if indices:
+        unknowns = ET.SubElement(structure, "InitialUnknowns")
+        for index in indices:
+            ET.SubElement(unknowns, "Unknown", index=index)
+
+
 def complete_description(xml_text: bytes) -> bytes:
-    """Add the dimensionless unit and the tool attributes to a model description."""
+    """Add the dimensionless unit, the initial unknowns and the tool attributes to a model
+    description."""
     root = ET.fromstring(xml_text)
+    _initial_unknowns(root)
     dimensionless = [real for real in root.iter("Real")
                      if real.get("unit") is None and real.get("declaredType") is None]
     for real in dimensionless:

@@ -67,6 +67,7 @@ class Fmi3ModelSlave(ModelLifecycle, Fmi3Slave):
 
     model_class: ClassVar[type[Model]]
     _warning_status = Fmi3Status.warning
+    _discard_status = Fmi3Status.discard
     _error_status = Fmi3Status.error
 
     def __init__(self, **kwargs: Any) -> None:

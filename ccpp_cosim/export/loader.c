@@ -10,7 +10,10 @@
  *   2. if the interpreter is not running, starts it as the interpreter recorded at build time
  *      (CCPP_COSIM_PYTHON overrides), so that a venv's site-packages are found exactly as the
  *      venv's python finds them; PYTHONHOME / PYTHONPATH, if the user sets them, still apply;
- *   3. loads the real pythonfmu binary (renamed next to this file) and forwards every call.
+ *   3. loads the FMU's runtime next to this file and forwards every call to it: the project's
+ *      own (fmi2_runtime.c, CCPP_OWN_RUNTIME: it starts Python itself, compiled for one Python
+ *      version, which is checked here) or pythonfmu's binary, renamed (then this loader starts
+ *      the interpreter and works around that binary's reference-count bug).
  *
  * The build writes loader_config.h with the recorded defaults (see native_loader.py).
  */
@@ -25,7 +28,8 @@
 #include <wchar.h>
 
 #include "fmi2Functions.h"
-/* CCPP_LIBPYTHON, CCPP_LIBPYTHON_SONAME, CCPP_PYTHON, CCPP_REAL_BINARY: */
+/* CCPP_LIBPYTHON, CCPP_LIBPYTHON_SONAME, CCPP_PYTHON, CCPP_REAL_BINARY, CCPP_OWN_RUNTIME,
+ * CCPP_PYTHON_VERSION: */
 #include "loader_config.h"
 
 #define LOADER_TAG "ccpp-cosim native loader"
@@ -253,7 +257,7 @@ static int load_real_binary(void) {
     snprintf(path, sizeof path, "%s/%s", directory, CCPP_REAL_BINARY);
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (handle == NULL) {
-        fail("cannot load the pythonfmu binary %s: %s", path, dlerror());
+        fail("cannot load the FMU's runtime %s: %s", path, dlerror());
         return 0;
     }
 #define RESOLVE(name)                                                                  \
@@ -276,8 +280,26 @@ static int load_real_binary(void) {
     return 1;
 }
 
+/* The own runtime is compiled against one Python version's headers: refuse another. */
+static int same_python_version(void) {
+    if (!CCPP_OWN_RUNTIME) {
+        return 1;
+    }
+    const char *(*get_version)(void) = (const char *(*)(void))dlsym(python, "Py_GetVersion");
+    const char *version = get_version != NULL ? get_version() : "unknown";
+    size_t n = strlen(CCPP_PYTHON_VERSION);
+    if (strncmp(version, CCPP_PYTHON_VERSION, n) == 0 && version[n] == '.') {
+        return 1;
+    }
+    fail("the FMU was built for Python %s, this process runs Python %.20s: rebuild the FMU "
+         "with that Python, or run the host without its own Python", CCPP_PYTHON_VERSION,
+         version);
+    return 0;
+}
+
 static void load(void) {
-    loaded = find_python(&python) && start_python() && load_real_binary();
+    loaded = find_python(&python) && same_python_version() &&
+             (CCPP_OWN_RUNTIME || start_python()) && load_real_binary();
 }
 
 static int ensure_loaded(void) {
@@ -296,18 +318,20 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!ensure_loaded()) {
         fprintf(stderr, "%s: %s\n", LOADER_TAG, load_error);
         if (functions != NULL && functions->logger != NULL) {
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal,
-                              "logStatusFatal", "%s: %s", LOADER_TAG, load_error);
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
+                              "logStatusError", "%s: %s", LOADER_TAG, load_error);
         }
         return NULL;
     }
-    reference_for_pythonfmu();
+    if (!CCPP_OWN_RUNTIME) {
+        reference_for_pythonfmu();
+    }
     return real.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions,
                             visible, loggingOn);
 }
 
 void fmi2FreeInstance(fmi2Component c) {
-    if (ensure_loaded()) {
+    if (c != NULL && ensure_loaded()) {
         real.FreeInstance(c);
     }
 }

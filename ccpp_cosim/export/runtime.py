@@ -1,0 +1,170 @@
+"""Compiling the project's FMI 2.0 runtime (``fmi2_runtime.c``) for one FMU.
+
+Everything the runtime checks without asking Python is compiled in from the FMU's final
+``modelDescription.xml``: the GUID, and per value reference the variable's type, name, and whether
+it may be set before and after initialisation (FMI 2.0, section 2.2.7: before, any variable with
+``initial`` exact or approx and every input; after, inputs and tunable parameters only; never
+constants, calculated parameters, outputs or the independent variable). The Python half
+(``runtime_boot.py``) is compiled in as text, so the runtime needs nothing installed but Python.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from ccpp_cosim.export.native_loader import (RUNTIME_SUFFIX, NativeLoaderError, PythonRecord,
+                                             building_python, find_compiler, find_fmi_headers)
+
+RUNTIME_SOURCE = Path(__file__).with_name("fmi2_runtime.c")
+BOOT_SOURCE = Path(__file__).with_name("runtime_boot.py")
+KINDS = ("Real", "Integer", "Boolean", "String")
+
+# FMI 2.0 table 2.2.7: the default ``initial`` of a causality/variability pair.
+_DEFAULT_INITIAL = {("parameter", "fixed"): "exact", ("parameter", "tunable"): "exact",
+                    ("calculatedParameter", "fixed"): "calculated",
+                    ("calculatedParameter", "tunable"): "calculated",
+                    ("output", "constant"): "exact", ("local", "constant"): "exact"}
+
+
+@dataclass(frozen=True)
+class VariableRule:
+    """What the runtime needs of one variable."""
+
+    value_reference: int
+    name: str
+    kind: str
+    settable_initially: bool
+    settable_stepping: bool
+    what: str
+
+
+def _what(causality: str, variability: str) -> str:
+    if variability == "constant":
+        return "a constant"
+    return {"parameter": f"a {variability} parameter", "calculatedParameter":
+            "a calculated parameter", "input": "an input", "output": "an output",
+            "local": "a local variable", "independent": "the independent variable"}.get(
+                causality, f"of causality {causality}")
+
+
+def variable_rules(xml_text: bytes) -> list[VariableRule]:
+    """The rules for every scalar variable of a model description."""
+    rules = []
+    for scalar in ET.fromstring(xml_text).iter("ScalarVariable"):
+        kind = next((child.tag for child in scalar if child.tag in KINDS + ("Enumeration",)),
+                    None)
+        if kind is None:
+            continue
+        kind = "Integer" if kind == "Enumeration" else kind
+        causality = scalar.get("causality", "local")
+        variability = scalar.get("variability", "continuous")
+        initial = scalar.get("initial") or _DEFAULT_INITIAL.get((causality, variability),
+                                                                "calculated")
+        if causality in ("input", "independent"):
+            initial = "none"
+        settable_initially = variability != "constant" and (
+            causality == "input" or (initial in ("exact", "approx")
+                                     and causality not in ("calculatedParameter",
+                                                           "independent")))
+        settable_stepping = causality == "input" or (causality == "parameter"
+                                                     and variability == "tunable")
+        rules.append(VariableRule(int(scalar.get("valueReference", "-1")),
+                                  scalar.get("name", "?"), kind, settable_initially,
+                                  settable_stepping, _what(causality, variability)))
+    return rules
+
+
+def c_string(text: str) -> str:
+    """A C string literal of ``text`` (UTF-8), split into lines for the compiler."""
+    pieces, line = [], []
+    for byte in text.encode("utf-8"):
+        char = chr(byte)
+        if char in '"\\' or not 32 <= byte < 127:
+            line.append(f"\\{byte:03o}")
+        else:
+            line.append(char)
+        if char == "\n":
+            pieces.append('"' + "".join(line) + '"')
+            line = []
+    pieces.append('"' + "".join(line) + '"')
+    return "\n    ".join(pieces)
+
+
+def module_namespace(files: dict[str, bytes]) -> str:
+    """The namespace of an FMU's bundled modules (archive name → content): a hash of its Python
+    sources, so that identical code shares one namespace and any difference gets its own."""
+    digest = hashlib.sha256()
+    for name in sorted(files):
+        if name.startswith("resources/") and name.endswith(".py"):
+            digest.update(name.encode("utf-8") + b"\0" + files[name] + b"\0")
+    return "_ccpp_fmu_" + digest.hexdigest()[:16]
+
+
+def runtime_header(xml_text: bytes, python: PythonRecord, namespace: str) -> str:
+    """``runtime_model.h``: the FMU's identity, variable tables, log categories and boot code."""
+    root = ET.fromstring(xml_text)
+    cosim = root.find("CoSimulation")
+    identifier = cosim.get("modelIdentifier") if cosim is not None else None
+    if not identifier or not root.get("guid"):
+        raise NativeLoaderError("the model description has no guid or co-simulation identifier")
+    rules = variable_rules(xml_text)
+    if any(rule.value_reference < 0 for rule in rules):
+        raise NativeLoaderError("a variable without valueReference")
+    size = max((rule.value_reference for rule in rules), default=-1) + 1
+    if size > 1_000_000:
+        raise NativeLoaderError(f"value references up to {size - 1}: too sparse for the table")
+    by_reference = {rule.value_reference: rule for rule in rules}
+    rows = []
+    for vr in range(size):
+        rule = by_reference.get(vr)
+        rows.append("{0, 0, 0, 0, NULL, NULL}" if rule is None else
+                    f"{{1, {KINDS.index(rule.kind)}, {int(rule.settable_initially)}, "
+                    f"{int(rule.settable_stepping)}, {c_string(rule.name)}, "
+                    f"{c_string(rule.what)}}}")
+    categories = [c.get("name", "") for c in root.iter("Category")] or ["logAll"]
+    return "\n".join([
+        "typedef struct {",
+        "    unsigned char present, kind, settable_initially, settable_stepping;",
+        "    const char *name, *what;",
+        "} var_info;",
+        f"#define MODEL_GUID {c_string(root.get('guid'))}",
+        f"#define MODEL_IDENTIFIER {c_string(identifier)}",
+        f"#define RUNTIME_PYTHON {c_string(python.executable)}",
+        f"#define RUNTIME_NAMESPACE {c_string(namespace)}",
+        f"#define N_VARS {size}u",
+        f"static const var_info VARS[{max(size, 1)}] = {{",
+        "    " + (",\n    ".join(rows) if rows else "{0, 0, 0, 0, NULL, NULL}"),
+        "};",
+        f"#define N_CATEGORIES {len(categories)}",
+        "static const char *const CATEGORIES[] = {"
+        + ", ".join(c_string(c) for c in categories) + "};",
+        "static const char RUNTIME_BOOT[] =",
+        "    " + c_string(BOOT_SOURCE.read_text(encoding="utf-8")) + ";",
+        "",
+    ])
+
+
+def compile_runtime(xml_text: bytes, namespace: str, out: Path,
+                    python: PythonRecord | None = None, compiler: str | None = None) -> Path:
+    """Compile the runtime for the FMU with this model description and module namespace
+    (:func:`module_namespace`) into ``out``."""
+    compiler = compiler or find_compiler()
+    if compiler is None:
+        raise NativeLoaderError("no C compiler (gcc/cc, or $CC)")
+    python = python or building_python()
+    with tempfile.TemporaryDirectory(prefix="ccpp_runtime_") as tmp:
+        (Path(tmp) / "runtime_model.h").write_text(runtime_header(xml_text, python, namespace),
+                                                   encoding="utf-8")
+        command = [compiler, "-shared", "-fPIC", "-O2", "-std=gnu11", "-Wall",
+                   "-fvisibility=hidden", "-Wl,-Bsymbolic", "-Wl,-z,nodelete",
+                   f"-I{tmp}", f"-I{find_fmi_headers()}", f"-I{python.include}",
+                   "-o", str(out), str(RUNTIME_SOURCE), "-ldl", "-lpthread", "-lm"]
+        result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise NativeLoaderError(f"{' '.join(command)} failed:\n{result.stderr}")
+    return out
