@@ -203,10 +203,10 @@ def test_connection_check_says_exactly_what_is_wrong(native_fmu: Path) -> None:
         Simulation(parse_system(data), mode="fmu")
     problems = caught.value.problems
     assert "lag.z -> native.u: lag has no variable 'z'" in problems
-    assert "lag.u -> native.u: lag.u is a input, not an output" in problems
+    assert "lag.u -> native.u: lag.u is an input, not an output" in problems
     assert "native.count -> lag.u: type Integer does not match Real" in problems
     assert "native.y -> sink.i: unit V does not match A" in problems
-    assert "lag.y -> sink.q: sink.q is a output, not an input" in problems
+    assert "lag.y -> sink.q: sink.q is an output, not an input" in problems
 
 
 @pytest.mark.parametrize("text, item", [

@@ -43,16 +43,22 @@ def parser() -> argparse.ArgumentParser:
         description="FMI co-simulation of a cyclic and collective pitch propeller (CCPP): "
                     "build the FMUs, run systems and scenarios, drive the rig in the loop.")
     top.add_argument("--version", action="version", version=f"ccpp-cosim {__version__}")
+    top.add_argument("--debug", action="store_true",
+                     help="show the traceback of an error instead of its one-line message")
     sub = top.add_subparsers(dest="command", metavar="COMMAND")
     for module in _commands():
         command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP,
                                  formatter_class=_HelpFormatter)
         module.add_arguments(command)
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                             help="show the traceback of an error instead of its message")
         command.set_defaults(handler=module.run)
     return top
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run a sub-command. Every problem a user can cause ends as one line on stderr (exit 1);
+    an interruption (SIGINT, SIGTERM) as one line and exit 130; ``--debug`` shows tracebacks."""
     from ccpp_cosim.build import BuildError
     from ccpp_cosim.master.errors import MasterError, SimulationInterrupted
 
@@ -63,13 +69,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.handler(args) or EXIT_OK)
     except SimulationInterrupted as error:
-        print(f"ccpp-cosim: {error}", file=sys.stderr)
+        if args.debug:
+            raise
+        print(f"ccpp-cosim: {error}; results up to then are on disk", file=sys.stderr)
         return EXIT_INTERRUPTED
     except KeyboardInterrupt:
+        if args.debug:
+            raise
         print("ccpp-cosim: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (MasterError, BuildError) as error:
+        if args.debug:
+            raise
         print(f"ccpp-cosim: error: {error}", file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as error:
+        if args.debug:
+            raise
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"ccpp-cosim: error: {where}{error.strerror or error}", file=sys.stderr)
+        return EXIT_ERROR
+    except Exception as error:
+        if args.debug:
+            raise
+        text = " ".join(str(error).split())
+        print(f"ccpp-cosim: internal error: {type(error).__name__}: {text} (--debug shows "
+              "where)", file=sys.stderr)
         return EXIT_ERROR
 
 

@@ -17,7 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ccpp_cosim.build import build_all
+    from ccpp_cosim.master.records import writable_folder
 
+    writable_folder(args.out, "--out")
     for fmu in build_all(args.out, args.names or None):
         print(fmu)
     return 0

@@ -29,6 +29,9 @@ def run(args: argparse.Namespace) -> int:
         from ccpp_cosim.master.errors import SystemFileError
 
         raise SystemFileError(None, "--out", f"{out} must end in .ssp")
+    from ccpp_cosim.master.records import writable_file
+
+    writable_file(out, "--out" if args.out else "the archive")
     path = export_ssp(spec, out, fmu_dir=args.fmu_dir)
     print(f"{spec.name}: {len(spec.components)} components, {len(spec.connections)} connections "
           f"-> {path}")

@@ -19,7 +19,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", metavar="NAME", help="built-in scenario to run")
     parser.add_argument("--list", action="store_true", help="list built-in systems and scenarios")
     parser.add_argument("--out", type=Path, default=None,
-                        help="output folder (default: out/<system name>)")
+                        help="write the run into this folder (refused if it holds an earlier "
+                             "run, unless --overwrite); default: a new folder "
+                             "out/<system>/<system>-<date>-<time>, with out/<system>/latest "
+                             "pointing at it")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="let --out replace the earlier run in its folder")
     parser.add_argument("--mode", choices=("fmu", "in-process"), default="fmu",
                         help="run components as FMUs through fmpy, or their models in process")
     parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=None,
@@ -58,12 +63,10 @@ def _setting(text: str) -> tuple[str, object]:
     """(name, value) of a ``--set NAME=VALUE``; the value parsed as a TOML value, else text."""
     import tomllib
 
-    from ccpp_cosim.master.errors import SystemFileError
-
     name, equals, raw = text.partition("=")
     name = name.strip()
     if not equals or "." not in name:
-        raise SystemFileError(None, "--set", f"{text!r} is not component.variable=value")
+        raise ValueError(f"--set {text!r} is not component.variable=value")
     try:
         value = tomllib.loads(f"value = {raw.strip()}")["value"]
     except tomllib.TOMLDecodeError:
@@ -72,25 +75,33 @@ def _setting(text: str) -> tuple[str, object]:
 
 
 def _with_settings(spec: SystemSpec, settings: list[str]) -> SystemSpec:
-    """The system with the ``--set`` values applied (a one-line error for a name that is not
-    in it; a parameter a component lacks is refused when the component is set up)."""
-    from ccpp_cosim.master.errors import SystemFileError
+    """The system with the ``--set`` values applied; every name that is not in it is reported
+    at once (values are checked against their variables with the rest of the system, before
+    the first step)."""
+    from ccpp_cosim.master.errors import ConnectionCheckError
     from ccpp_cosim.master.spec import apply_values, event_index
 
-    values = dict(_setting(text) for text in settings)
+    problems: list[str] = []
+    values = {}
+    for text in settings:
+        try:
+            name, value = _setting(text)
+        except ValueError as error:
+            problems.append(str(error))
+            continue
+        values[name] = value
     components = {c.name for c in spec.components}
     for name, value in values.items():
         owner = name.partition(".")[0]
         if owner == "system":
             if name not in ("system.step", "system.stop_time"):
-                raise SystemFileError(None, "--set", f"{name}: only system.step and "
-                                      "system.stop_time can be set")
-            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
-                raise SystemFileError(None, "--set", f"{name} = {value!r} must be a positive "
-                                      "number [s]")
+                problems.append(f"--set {name}: only system.step and system.stop_time can be set")
+            elif not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                      and value > 0):
+                problems.append(f"--set {name} = {value!r} must be a positive number [s]")
         elif owner not in components:
-            raise SystemFileError(None, "--set", f"{name}: the system has no component "
-                                  f"{owner!r} (it has: {', '.join(sorted(components))})")
+            problems.append(f"--set {name}: the system has no component {owner!r} (it has: "
+                            f"{', '.join(sorted(components))})")
         elif "@" in name:
             try:
                 found = event_index(spec, name)
@@ -98,59 +109,100 @@ def _with_settings(spec: SystemSpec, settings: list[str]) -> SystemSpec:
                 found = None
             if found is None:
                 times = sorted({f"{'.'.join(e.target)}@{e.time:g}" for e in spec.events})
-                raise SystemFileError(None, "--set", f"{name}: no such event (events: "
-                                      f"{', '.join(times) or 'none'})")
-    return apply_values(spec, values)
+                problems.append(f"--set {name}: no such event (events: "
+                                f"{', '.join(times) or 'none'})")
+    if problems:
+        raise ConnectionCheckError(problems)
+    return apply_values(spec, values, source="--set")
 
 
-def run(args: argparse.Namespace) -> int:
+def _prepared(args: argparse.Namespace) -> SystemSpec:
+    """The system to run: the file, the --set values and options, the rig swapped in."""
     from ccpp_cosim import systems
-    from ccpp_cosim.master import Simulation, load_system
+    from ccpp_cosim.master import load_system
     from ccpp_cosim.master.errors import SystemFileError
-    from ccpp_cosim.master.plot import plot_spec
-    from ccpp_cosim.master.spec import PlotSpec
+    from ccpp_cosim.master.spec import PlotSpec, apply_values
 
-    if args.list:
-        print("\n".join(systems.listing()))
-        return 0
     if args.system and args.scenario:
         raise SystemFileError(None, "--scenario", "give a system or a scenario, not both")
     spec = load_system(systems.resolve(args.scenario or args.system))
     if args.set:
         spec = _with_settings(spec, args.set)
-    changes = {}
     if args.stop_time is not None:
         if not args.stop_time > spec.start_time:
             raise SystemFileError(None, "--stop-time", "must be after the start time")
-        changes["stop_time"] = args.stop_time
+        spec = apply_values(spec, {"system.stop_time": args.stop_time}, source="--stop-time")
     if args.step is not None:
         if not args.step > 0:
             raise SystemFileError(None, "--step", "must be positive")
-        changes["step"] = args.step
-    spec = spec.with_changes(**changes) if changes else spec
-    pacer = None
+        spec = apply_values(spec, {"system.step": args.step}, source="--step")
     if args.hil:
-        from ccpp_cosim.hw.pacing import WallClockPacer
         from ccpp_cosim.master.hil import swap_in_proxy
 
         spec = swap_in_proxy(spec, args.hil, **({"baudrate": args.baud} if args.baud else {}))
-        pacer = None if args.no_pacing else WallClockPacer(t_start=spec.start_time)
-    out = args.out or Path("out") / spec.name
-    simulation = Simulation(spec, mode=args.mode, fmu_dir=args.fmu_dir, algorithm=args.algorithm)
-    result = simulation.run(out, progress=not args.no_progress and sys.stderr.isatty(),
-                            pacer=pacer)
+    if args.stop_time is not None or args.step is not None:
+        origins = dict(spec.origins)
+        origins.update({"system.stop_time": "--stop-time"} if args.stop_time is not None else {})
+        origins.update({"system.step": "--step"} if args.step is not None else {})
+        spec = spec.with_changes(origins=origins)
+    if args.plot and not args.no_plots:  # checked with the system, before the run
+        signals = tuple(s.strip() for s in args.plot.split(",") if s.strip())
+        spec = spec.with_changes(plots=spec.plots + (PlotSpec("selected signals", (signals,)),),
+                                 origins={**spec.origins, f"plots[{len(spec.plots)}]": "--plot"})
+    return spec
+
+
+def run(args: argparse.Namespace) -> int:
+    from ccpp_cosim import systems
+    from ccpp_cosim.master import Simulation
+    from ccpp_cosim.master.interrupts import catching_interrupts
+    from ccpp_cosim.master.plot import plot_spec
+    from ccpp_cosim.master.records import can_create, explicit_out, new_run_folder, point_latest
+    from ccpp_cosim.master.spec import PlotSpec
+
+    if args.list:
+        print("\n".join(systems.listing()))
+        return 0
+    spec = _prepared(args)
+    pacer = None
+    if args.hil and not args.no_pacing:
+        from ccpp_cosim.hw.pacing import WallClockPacer
+
+        pacer = WallClockPacer(t_start=spec.start_time)
+    # The output folder is checked before the FMUs load; a new run folder is made once the
+    # system has passed its checks (a refused system leaves no empty folder).
+    out = explicit_out(args.out, args.overwrite) if args.out is not None else None
+    if out is None:
+        can_create(Path("out") / spec.name, "the output folder")
+    with catching_interrupts():  # Ctrl-C while the FMUs load ends as an interrupted run too
+        simulation = Simulation(spec, mode=args.mode, fmu_dir=args.fmu_dir,
+                                algorithm=args.algorithm)
+        if out is None:
+            try:
+                out = new_run_folder(Path("out"), spec.name)
+            except BaseException:
+                simulation.close()
+                raise
+            point_latest(out)
+        print(f"run folder: {out}")
+        for note in simulation.notes:
+            print(f"note: {note}")
+        result = simulation.run(out, progress=not args.no_progress and sys.stderr.isatty(),
+                                pacer=pacer)
     print(f"{spec.name}: {result.steps} steps to t = {result.end_time:g} s in "
           f"{result.wall_time:.2f} s wall: {result.init_time:.2f} s to load and initialise, "
           f"then {result.stepping_real_time_factor:.1f}x real time")
+    if result.status == "terminated":
+        print(f"ended early: {result.message}")
     if pacer is not None:
         print(f"pacing: {pacer.report().summary()}")
     print(f"results: {result.csv}")
     if not args.no_plots:
         figures = list(spec.plots)
-        if args.plot:
-            figures.append(PlotSpec("selected signals", (tuple(args.plot.split(",")),)))
-        elif not figures or args.plot == "":
-            figures.append(PlotSpec(spec.name, tuple(map(tuple, _default_panels(result.signals)))))
+        if not figures or args.plot == "":
+            figures.append(PlotSpec(spec.name, tuple(map(tuple, _default_panels(
+                [s for s, kind in zip(result.signals, simulation.recorded_columns)
+                 if kind[0] != "String"])))))
         for k, plot in enumerate(figures, start=1):
             print(f"plot: {plot_spec(result.csv, plot, out / f'{spec.name}-{k}.png')}")
     return 0

@@ -57,6 +57,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"{case.run_id}  {values}")
         return 0
     out = args.out or Path("out") / "sweeps" / spec.name
+    from ccpp_cosim.master.records import writable_folder
+
+    writable_folder(out, "--out" if args.out else "the output folder")
     where = args.scheduler or f"local cluster of {args.workers} worker processes"
     print(f"{spec.name}: {len(cases)} runs of {spec.system.name} ({spec.mode}) on {where}")
     result = run_sweep(spec, out, n_workers=args.workers, scheduler=args.scheduler,

@@ -1,7 +1,7 @@
 """Components the master steps: an FMU through fmpy, or a model class in process.
 
-Both expose the same interface. Signals live in three typed buses (numpy arrays: float64 for
-Real, int32 for Integer and Boolean); before the run each component is told which bus slots feed
+Both expose the same interface. Signals live in four typed buses (numpy arrays: float64 for
+Real, int32 for Integer, Enumeration and Boolean, Python str objects for String); before the run each component is told which bus slots feed
 its inputs and which receive its outputs (:meth:`Component.bind`), so that one step costs one
 batched set per type, one doStep and one batched get per type.
 """
@@ -22,11 +22,12 @@ from typing import Any
 
 import numpy as np
 
-from ccpp_cosim.master.errors import SimulationError
+from ccpp_cosim.master.errors import SimulationError, SimulationTerminated
 from ccpp_cosim.model import Model, ModelError, values_getter
+from ccpp_cosim.units import BaseUnit
 
-BUS_TYPES = ("Real", "Integer", "Boolean")
-NUMPY_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+BUS_TYPES = ("Real", "Integer", "Boolean", "String")
+NUMPY_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32, "String": object}
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,10 @@ class VarInfo:
     value_reference: int
     variability: str | None = None
     start: Any = None
+    minimum: float | None = None
+    maximum: float | None = None
+    #: An Enumeration's items, name -> value (its ``type`` is Integer on the buses).
+    items: dict[str, int] | None = None
 
 
 @dataclass
@@ -58,6 +63,11 @@ class Component(ABC):
     name: str
     variables: dict[str, VarInfo]
     kind: str
+    #: Whether the component takes a communication step shorter than the others (a cut last step).
+    variable_step: bool = True
+    #: Unit definitions of the component's own (an FMU's UnitDefinitions), by unit name.
+    units: dict[str, BaseUnit] = {}
+    guid: str | None = None
 
     def bind(self, binding: Binding, buses: dict[str, np.ndarray]) -> None:
         """Fix the bus slots of inputs and outputs; ``buses`` stay the same arrays all run."""
@@ -83,7 +93,9 @@ class Component(ABC):
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None: ...
 
     @abstractmethod
-    def do_step(self, time: float, step: float) -> None: ...
+    def do_step(self, time: float, step: float) -> SimulationTerminated | None:
+        """Step from ``time`` by ``step`` [s]; a SimulationTerminated (returned, not raised)
+        when the component completed what it could and asks to end the run."""
 
     @abstractmethod
     def close(self) -> None:
@@ -95,7 +107,7 @@ class Component(ABC):
         if not np.isfinite(values).all():
             bad = int(np.flatnonzero(~np.isfinite(values))[0])
             var = self.binding.output_vars["Real"][bad]
-            raise SimulationError(self.name, time, f"output is {values[bad]!r}", var.name)
+            raise SimulationError(self.name, time, f"output is {float(values[bad])}", var.name)
 
 
 class ModelComponent(Component):
@@ -275,6 +287,13 @@ def _shared_callbacks() -> Any:
     return callbacks
 
 
+_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def _number(text: Any) -> float | None:
+    return None if text in (None, "") else float(text)
+
+
 class FmuComponent(Component):
     """An FMI 2.0 co-simulation FMU (Python-made or native) driven through fmpy's raw calls."""
 
@@ -297,8 +316,21 @@ class FmuComponent(Component):
             unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
             unit = None if unit in ("", "1") else unit
             kind = "Integer" if v.type == "Enumeration" else v.type
-            self.variables[v.name] = VarInfo(v.name, kind, v.causality, unit, v.valueReference,
-                                             v.variability, v.start)
+            declared = v.declaredType
+            items = ({item.name: int(item.value) for item in declared.items}
+                     if v.type == "Enumeration" and declared is not None else None)
+            bound = lambda own, typed: own if own is not None else (  # noqa: E731
+                typed if declared is not None else None)
+            self.variables[v.name] = VarInfo(
+                v.name, kind, v.causality, unit, v.valueReference, v.variability, v.start,
+                _number(bound(v.min, getattr(declared, "min", None))),
+                _number(bound(v.max, getattr(declared, "max", None))), items)
+        self.variable_step = bool(self.description.coSimulation.canHandleVariableCommunicationStepSize)
+        self.guid = self.description.guid
+        self.units = {u.name: BaseUnit({k: int(getattr(u.baseUnit, k)) for k in _BASE_UNITS
+                                        if getattr(u.baseUnit, k, 0)},
+                                       float(u.baseUnit.factor), float(u.baseUnit.offset))
+                      for u in self.description.unitDefinitions if u.baseUnit is not None}
         global _NATIVE_LIBRARIES_LOADED
         _NATIVE_LIBRARIES_LOADED = True
         self.log: deque[str] = deque(maxlen=40)
@@ -323,9 +355,12 @@ class FmuComponent(Component):
         self._component = self.fmu.component
         self._time = 0.0
 
-    def _log_tail(self) -> str:
+    def _log_tail(self, plain: bool = False) -> str:
         """The FMU's last messages worth showing: not OK ones, and not pythonfmu's own echo of
-        a Python exception (its model message came first)."""
+        a Python exception (its model message came first); ``plain``: the last message of any
+        status, without the prefix (what an FMU that ends the run said)."""
+        if plain:
+            return self.log[-1].split("] ", 1)[-1].strip() if self.log else ""
         lines = [line for line in self.log if not line.startswith("[OK]")
                  and "Fatal py exception encountered" not in line
                  and line.split("] ", 1)[-1].strip() not in ("unknown error", "")]
@@ -379,7 +414,12 @@ class FmuComponent(Component):
         raw = self._raw
         self._setters, self._getters = [], []
         self._inputs_sent = False
-        for kind in BUS_TYPES:
+        self._strings_in = self._strings_out = None
+        if binding.input_vars["String"]:
+            self._strings_in = self._string_batch(binding.input_vars["String"], binding.input_slots["String"])
+        if binding.output_vars["String"]:
+            self._strings_out = self._string_batch(binding.output_vars["String"], binding.output_slots["String"])
+        for kind in BUS_TYPES[:3]:
             ctype = ctypes.c_double if kind == "Real" else ctypes.c_int
             if binding.input_vars[kind]:
                 n = len(binding.input_vars[kind])
@@ -399,6 +439,30 @@ class FmuComponent(Component):
                 pointer = ctypes.cast(ctypes.c_void_p(address), ctypes.POINTER(ctype))
                 self._getters.append((kind, raw[f"fmi2Get{kind}"], vrs, n, pointer))
 
+    @staticmethod
+    def _string_batch(variables: list[VarInfo], slots: np.ndarray) -> list[Any]:
+        n = len(variables)
+        return [(ctypes.c_uint * n)(*[v.value_reference for v in variables]), n,
+                (ctypes.c_char_p * n)(), slots, None]
+
+    def _write_strings(self, bus: np.ndarray, time: float) -> None:
+        batch = self._strings_in
+        vrs, n, values, slots, last = batch
+        new = bus[slots].tolist()
+        if new != last:
+            values[:] = [text.encode("utf-8") for text in new]
+            status = self._raw["fmi2SetString"](self._component, vrs, n, values)
+            if status > 1:
+                raise self._failure(time, "fmi2SetString", status)
+            batch[4] = new
+
+    def _read_strings(self, bus: np.ndarray, time: float) -> None:
+        vrs, n, values, slots, _ = self._strings_out
+        status = self._raw["fmi2GetString"](self._component, vrs, n, values)
+        if status > 1:
+            raise self._failure(time, "fmi2GetString", status)
+        bus[slots] = [(v or b"").decode("utf-8", "replace") for v in values]
+
     def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         """Set the inputs of each type whose values differ, bit for bit, from those last set:
         an FMU keeps an input until it is set again (FMI 2.0, 4.2.4), so skipping an unchanged
@@ -413,6 +477,10 @@ class FmuComponent(Component):
             status = function(component, vrs, n, pointer)
             if status > 1:
                 raise self._failure(time, f"fmi2Set{kind}", status)
+        if self._strings_in is not None:
+            if not self._inputs_sent:
+                self._strings_in[4] = None
+            self._write_strings(buses["String"], time)
         self._inputs_sent = True
 
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
@@ -421,11 +489,40 @@ class FmuComponent(Component):
             status = function(component, vrs, n, pointer)
             if status > 1:
                 raise self._failure(time, f"fmi2Get{kind}", status)
+        if self._strings_out is not None:
+            self._read_strings(buses["String"], time)
 
-    def do_step(self, time: float, step: float) -> None:
+    def do_step(self, time: float, step: float) -> SimulationTerminated | None:
         status = self._raw["fmi2DoStep"](self._component, time, step, 1)
         if status > 1:
+            if status == 2 and self._asks_to_terminate():
+                self._record_status(status)
+                return SimulationTerminated(self.name, time, self._log_tail(plain=True) or
+                                            "the FMU asked to end the run",
+                                            end_time=self._last_successful_time(time + step))
             raise self._failure(time, "doStep", status)
+        return None
+
+    def _asks_to_terminate(self) -> bool:
+        """fmi2GetBooleanStatus(fmi2Terminated) after a Discard (FMI 2.0, 4.2.3), unless the
+        FMU logged the step as failed: pythonfmu 0.7.0 answers true after every Discard, with
+        the model's error logged (a step that ran into a fault stays a fault)."""
+        if self.log and self.log[-1].startswith(("[Discard]", "[Error]", "[Fatal]")):
+            return False
+        flag = ctypes.c_int(0)
+        try:
+            status = self._raw["fmi2GetBooleanStatus"](self._component, 3, ctypes.byref(flag))
+        except Exception:
+            return False
+        return status == 0 and bool(flag.value)
+
+    def _last_successful_time(self, default: float) -> float:
+        value = ctypes.c_double(default)
+        try:
+            status = self._raw["fmi2GetRealStatus"](self._component, 2, ctypes.byref(value))
+        except Exception:
+            return default
+        return float(value.value) if status == 0 else default
 
     def close(self) -> None:
         """Terminate and free as the FMI state machine allows: after Error only free, after

@@ -3,9 +3,12 @@
 One run: components are created (FMUs through fmpy, or model classes in process), every
 connection is checked, parameters and start values are applied, initialisation propagates
 outputs along the connection graph, then the system steps at a fixed communication step in
-Jacobi or Gauss–Seidel order, each component at a multiple of the base step. Results go to a CSV
-as the run goes; any fault stops the run with one message naming component, variable and time,
-after the rows up to the fault are on disk.
+Jacobi or Gauss–Seidel order, each component at a multiple of the base step (the last step cut
+to land on the stop time when every component can take a shorter step). Results go to a CSV
+as the run goes (:mod:`ccpp_cosim.master.results`); a fault stops the run with one message naming
+component, variable and time, an FMU that asks to end the run ends it cleanly, and SIGINT or
+SIGTERM stops it between steps (:mod:`ccpp_cosim.master.interrupts`) — each after the rows up
+to the last completed step are on disk, with the outcome in ``run.json``.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import time as _time
+from datetime import datetime, timezone
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,12 +25,16 @@ from typing import Any, Protocol
 import numpy as np
 from tqdm import tqdm
 
+from ccpp_cosim.master import interrupts
 from ccpp_cosim.master.components import BUS_TYPES, NUMPY_TYPES, Binding, Component, VarInfo
-from ccpp_cosim.master.errors import ConnectionCheckError, SimulationError, SimulationInterrupted
-from ccpp_cosim.master.graph import check_connections, gauss_seidel_order
+from ccpp_cosim.master.errors import (ConnectionCheckError, MasterError, ResultsError,
+                                      SimulationError, SimulationInterrupted, SimulationTerminated)
+from ccpp_cosim.master.graph import check_connections, conversions, gauss_seidel_order
+from ccpp_cosim.master.records import run_record
 from ccpp_cosim.master.resolve import Mode, make_component
-from ccpp_cosim.master.results import CsvResults
+from ccpp_cosim.master.results import ResultWriter
 from ccpp_cosim.master.spec import Algorithm, Event, SystemSpec
+from ccpp_cosim.master.values import check_values, missing_parameters
 
 
 class Pacer(Protocol):
@@ -58,6 +66,9 @@ class RunResult:
     #: Wall time [s] of the initialisation (loading the components, compiling their kernels on
     #: a machine's first run, initialisation mode), included in ``wall_time``.
     init_time: float = 0.0
+    #: What the run did that a reader of its results should know (unit conversions).
+    notes: list[str] = field(default_factory=list)
+    parquet: Path | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -72,17 +83,47 @@ class RunResult:
         return (self.end_time - self.start_time) / stepping if stepping > 0 else math.inf
 
 
-def _start_value(var: VarInfo) -> float | int:
+def _start_value(var: VarInfo) -> float | int | str:
     start = var.start
     if var.type == "Real":
         return float(start) if start is not None else 0.0
     if var.type == "Boolean":
         return int(start in (True, 1, "1", "true", "True"))
+    if var.type == "String":
+        return "" if start is None else str(start)
     return int(start) if start is not None else 0
 
 
+def _bus_value(var: VarInfo, value: Any) -> float | int | str:
+    if var.type == "Real":
+        return float(value)
+    return value if var.type == "String" else int(value)
+
+
+def steps_to_stop(system: SystemSpec, components: dict[str, Component]) -> tuple[
+        int, float | None, str | None]:
+    """(steps, cut last step or None, problem or None): the stop time is reached in whole steps,
+    or by a shorter last step where every component can take one."""
+    h, t0, stop = system.step, system.start_time, system.stop_time
+    span = (stop - t0) / h
+    whole = math.floor(span + 1e-9)
+    if abs(span - round(span)) <= 1e-9 * max(1.0, span):
+        return max(1, int(round(span))), None, None
+    fixed = [name for name, c in components.items() if not c.variable_step]
+    if not fixed:
+        return whole + 1, stop - (t0 + whole * h), None
+    nearest = t0 + max(1, round(span)) * h
+    where = system.origins.get("system.stop_time", f"{system.path}: system.stop_time"
+                               if system.path else "system.stop_time")
+    return whole + 1, None, (
+        f"{where}: {stop:g} s is not a whole number of {h:g} s steps from {t0:g} s, and "
+        f"{', '.join(fixed)} cannot take a shorter last step "
+        f"(canHandleVariableCommunicationStepSize is false); the nearest stop time it "
+        f"reaches is {nearest:.12g} s")
+
+
 class Simulation:
-    """A system made ready to run: components created, connections checked, buses laid out."""
+    """A system made ready to run: components created, everything checked, buses laid out."""
 
     def __init__(self, system: SystemSpec, mode: Mode = "fmu", fmu_dir: Path | None = None,
                  algorithm: Algorithm | None = None,
@@ -95,28 +136,40 @@ class Simulation:
             for spec in system.components:
                 given = (components or {}).get(spec.name)
                 self.components[spec.name] = given or make_component(spec, system, mode, fmu_dir)
-            plotted = [signal for plot in system.plots for panel in plot.panels for signal in panel]
-            problems = check_connections(self.components, system.connections, system.events,
-                                         system.outputs, plotted)
+            plotted = [(system.origins.get(f"plots[{k}]", f"plots[{k}]"), signal)
+                       for k, plot in enumerate(system.plots)
+                       for panel in plot.panels for signal in panel]
+            problems = missing_parameters(system, self.components)
+            problems += check_connections(self.components, system.connections, system.events,
+                                          system.outputs, plotted)
+            self.system, value_problems = check_values(system, self.components)
+            problems += value_problems
+            self._n_steps, self._cut, stop_problem = steps_to_stop(system, self.components)
+            problems += [stop_problem] if stop_problem else []
             if problems:
                 raise ConnectionCheckError(problems)
+            self.conversions = conversions(self.components, system.connections)
             self._layout()
+            if self._cut is not None:
+                self.notes.append(f"last step shortened to {self._cut:.9g} s to end at the stop "
+                                  f"time {system.stop_time:.9g} s")
         except BaseException:
             self.close()
             raise
 
-    # Buses: every output has a slot of its type; a connected input shares its source's slot,
-    # an unconnected input has a slot of its own (its start value, changed by events).
+    # Buses: every output has a slot of its type; a connected input shares its source's slot
+    # (or has its own, where the connection converts units), an unconnected input has a slot of
+    # its own (its start value, changed by events).
     def _layout(self) -> None:
         system = self.system
         counts = dict.fromkeys(BUS_TYPES, 0)
         self.slot: dict[tuple[str, str], tuple[str, int]] = {}
-        initial: dict[str, list[float | int]] = {kind: [] for kind in BUS_TYPES}
+        initial: dict[str, list[Any]] = {kind: [] for kind in BUS_TYPES}
 
-        def allocate(key: tuple[str, str], var: VarInfo, value: float | int) -> None:
+        def allocate(key: tuple[str, str], var: VarInfo, value: Any) -> None:
             self.slot[key] = (var.type, counts[var.type])
             counts[var.type] += 1
-            initial[var.type].append(value)
+            initial[var.type].append(_bus_value(var, value))
 
         # With the recorded signals named, only the outputs that something uses are read each
         # step (an FMU's get costs per value); without, every output is recorded and read.
@@ -124,25 +177,38 @@ class Simulation:
         if system.outputs:
             needed = {c.source for c in system.connections}
             needed |= {tuple(signal.split(".", 1)) for signal in system.outputs}
+            needed |= {tuple(signal.split(".", 1)) for plot in system.plots
+                       for panel in plot.panels for signal in panel}
         for name, component in self.components.items():
             for var in component.variables.values():
                 if (var.causality == "output" and var.type in BUS_TYPES
                         and (needed is None or (name, var.name) in needed)):
                     allocate((name, var.name), var, _start_value(var))
-        sources = {c.target: c.source for c in system.connections}
+        sources = {c.target: c for c in system.connections}
+        converted: dict[str, list[tuple[int, int, float, float]]] = {}
         for spec in system.components:
             component = self.components[spec.name]
             for var in component.variables.values():
                 key = (spec.name, var.name)
                 if var.causality != "input" or var.type not in BUS_TYPES:
                     continue
-                if key in sources:
-                    self.slot[key] = self.slot[sources[key]]
+                connection = sources.get(key)
+                if connection is not None and connection not in self.conversions:
+                    self.slot[key] = self.slot[connection.source]
+                elif connection is not None:
+                    scale, offset = self.conversions[connection]
+                    source_slot = self.slot[connection.source][1]
+                    allocate(key, var, initial["Real"][source_slot] * scale + offset)
+                    converted.setdefault(spec.name, []).append(
+                        (source_slot, self.slot[key][1], scale, offset))
                 else:
                     value = {**spec.parameters, **spec.start}.get(var.name, _start_value(var))
-                    allocate(key, var, float(value) if var.type == "Real" else int(value))
+                    allocate(key, var, value)
         self.buses = {kind: np.array(initial[kind], dtype=NUMPY_TYPES[kind])
                       for kind in BUS_TYPES}
+        self._converters = {name: tuple(np.array(column, dtype=dtype) for column, dtype in
+                                        zip(zip(*rows), (np.intp, np.intp, float, float)))
+                            for name, rows in converted.items()}
         self._zeros = np.zeros_like(self.buses["Real"])
         for name, component in self.components.items():
             inputs = {kind: [] for kind in BUS_TYPES}
@@ -159,28 +225,26 @@ class Simulation:
             f"{name}.{var.name}" for name, component in self.components.items()
             for var in component.variables.values()
             if var.causality == "output" and var.type in BUS_TYPES]
+        if system.outputs:  # a plotted signal is recorded with the named ones
+            recorded += list(dict.fromkeys(signal for plot in system.plots
+                                           for panel in plot.panels for signal in panel
+                                           if signal not in system.outputs))
         self.recorded = recorded
         self.recorded_units = []
-        indices: dict[str, list[int]] = {kind: [] for kind in BUS_TYPES}
-        positions: list[tuple[str, int]] = []
+        self.recorded_columns: list[tuple[str, int]] = []
         for signal in recorded:
             component, _, variable = signal.partition(".")
-            kind, index = self.slot[(component, variable)]
+            self.recorded_columns.append(self.slot[(component, variable)])
             self.recorded_units.append(self.components[component].variables[variable].unit)
-            positions.append((kind, len(indices[kind])))
-            indices[kind].append(index)
-        self._rec_index = {kind: np.array(indices[kind], dtype=np.intp) for kind in BUS_TYPES}
-        offsets = np.cumsum([0] + [len(indices[kind]) for kind in BUS_TYPES])
-        offset = dict(zip(BUS_TYPES, offsets))
-        self._rec_perm = np.array([offset[kind] + k for kind, k in positions], dtype=np.intp)
-        self._record_real_only = all(kind == "Real" for kind, _ in positions)
+        self.notes = [f"unit conversion {c}: {self.components[c.source[0]].variables[c.source[1]].unit}"
+                      f" -> {self.components[c.target[0]].variables[c.target[1]].unit}, "
+                      f"x {scale:.12g} + {offset:.12g}"
+                      for c, (scale, offset) in self.conversions.items()]
 
-    def _record_values(self) -> np.ndarray:
-        if self._record_real_only:
-            return self.buses["Real"][self._rec_index["Real"]]
-        row = np.concatenate([self.buses[kind][self._rec_index[kind]].astype(np.float64)
-                              for kind in BUS_TYPES])
-        return row[self._rec_perm]
+    def _convert_inputs(self, name: str) -> None:
+        source, target, scale, offset = self._converters[name]
+        real = self.buses["Real"]
+        real[target] = real[source] * scale + offset
 
     def _apply_event(self, event: Event, time: float) -> None:
         component, variable = event.target
@@ -201,8 +265,8 @@ class Simulation:
 
     @property
     def n_steps(self) -> int:
-        system = self.system
-        return int(round((system.stop_time - system.start_time) / system.step))
+        """Communication steps to the stop time (the last one shorter where it is cut)."""
+        return self._n_steps
 
     def initialize(self) -> None:
         """Apply parameters and start values, then initialise along the connection graph."""
@@ -210,9 +274,12 @@ class Simulation:
         names = list(self.components)
         order = gauss_seidel_order(names, system.connections)
         specs = {spec.name: spec for spec in system.components}
-        self._stepping = [(self.components[name], specs[name].rate)
+        self._stepping = [(self.components[name], specs[name].rate,
+                           specs[name].rate * system.step, name in self._converters)
                           for name in (order if self.algorithm == "gauss-seidel" else names)]
+        self._longest_rate = max(rate for _, rate, _, _ in self._stepping)
         self._events = list(system.events)
+        self.ended: SimulationTerminated | None = None
         for spec in system.components:
             component = self.components[spec.name]
             component.setup(system.start_time, system.stop_time)
@@ -223,6 +290,8 @@ class Simulation:
             component.enter_initialization()
         for name in order:
             component = self.components[name]
+            if name in self._converters:
+                self._convert_inputs(name)
             component.write_inputs(self.buses, system.start_time)
             component.exit_initialization(system.start_time)
             component.read_outputs(self.buses, system.start_time)
@@ -230,36 +299,60 @@ class Simulation:
 
     def advance(self, k: int, n_steps: int | None = None) -> float:
         """Take base step ``k`` (from t0 + k·h) and return the time reached; components with a
-        rate step when k is a multiple of it (their last step is cut at ``n_steps``)."""
+        rate step when k is a multiple of it (their last step is cut at ``n_steps``, and the
+        run's last step at the stop time). An FMU that asks to end the run is noted in
+        ``ended``; the others finish the step."""
         system = self.system
         h, t0 = system.step, system.start_time
-        n_steps = self.n_steps if n_steps is None else n_steps
-        buses = self.buses
+        n_steps = self._n_steps if n_steps is None else n_steps
         time = t0 + k * h
         events = self._events
         while events and events[0].time <= time + 1e-9 * h:
             self._apply_event(events.pop(0), time)
         last = k + 1 == n_steps
+        buses = self.buses
+        cut = self._cut if n_steps == self._n_steps else None
+        near_end = k + self._longest_rate >= n_steps
         if self.algorithm == "jacobi":
-            active = [(component, min(rate, n_steps - k) * h)
-                      for component, rate in self._stepping if k % rate == 0]
-            for component, _ in active:
+            active = [(component, self._length(k, rate, n_steps, time, cut) if near_end
+                       else rate_h, converts)
+                      for component, rate, rate_h, converts in self._stepping if k % rate == 0]
+            for component, _, converts in active:
+                if converts:
+                    self._convert_inputs(component.name)
                 component.write_inputs(buses, time)
-            for component, dt in active:
-                component.do_step(time, dt)
-            for component, rate in self._stepping:
+            for component, dt, _ in active:
+                if (ended := component.do_step(time, dt)) is not None:
+                    self._note_end(ended)
+            for component, rate, _, _ in self._stepping:
                 if (k + 1) % rate == 0 or last:
                     component.read_outputs(buses, time + h)
         else:
-            for component, rate in self._stepping:
+            for component, rate, rate_h, converts in self._stepping:
                 if k % rate == 0:
+                    if converts:
+                        self._convert_inputs(component.name)
                     component.write_inputs(buses, time)
-                    component.do_step(time, min(rate, n_steps - k) * h)
+                    dt = self._length(k, rate, n_steps, time, cut) if near_end else rate_h
+                    if (ended := component.do_step(time, dt)) is not None:
+                        self._note_end(ended)
                 if (k + 1) % rate == 0 or last:
                     component.read_outputs(buses, time + h)
-        time = t0 + (k + 1) * h
-        self._check_finite(time)
+        time = system.stop_time if (last and cut is not None) else t0 + (k + 1) * h
+        real = buses["Real"]
+        if real.dot(self._zeros) != 0.0:  # NaN or inf somewhere (x · 0 is 0 for finite x)
+            self._check_finite(time)
         return time
+
+    def _length(self, k: int, rate: int, n_steps: int, time: float, cut: float | None) -> float:
+        """A component's step near the end: cut at the last base step, or at the stop time."""
+        if cut is not None and k + rate >= n_steps:
+            return self.system.stop_time - time
+        return min(rate, n_steps - k) * self.system.step
+
+    def _note_end(self, ended: SimulationTerminated) -> None:
+        if self.ended is None:
+            self.ended = ended
 
     def value(self, component: str, variable: str) -> float:
         """The current value of an input or output on the buses."""
@@ -273,65 +366,132 @@ class Simulation:
 
     def run(self, out_dir: Path, progress: bool = True, pacer: Pacer | None = None,
             on_step: Callable[[float], None] | None = None) -> RunResult:
-        """Run to the stop time, writing ``<out_dir>/<system name>.csv`` and ``run.json``."""
+        """Run to the stop time, writing ``<out_dir>/<system name>.csv`` and ``run.json``.
+
+        Ends with status "ok"; "terminated" when an FMU asked to end the run (rows up to its
+        last completed step); raises SimulationInterrupted on SIGINT/SIGTERM (status
+        "interrupted") and SimulationError on a fault (status "error"), each after the rows
+        up to the last completed step are on disk and ``run.json`` is written."""
         system = self.system
         out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
+        started = datetime.now(timezone.utc)
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            self.close()
+            raise ResultsError.from_os_error(error, out_dir) from None
         csv_path = out_dir / f"{system.name}.csv"
         n_steps = self.n_steps
-        writer = CsvResults(csv_path, self.recorded, self.recorded_units)
         result = RunResult(system.name, self.mode, self.algorithm, csv_path, 0,
-                           system.start_time, 0.0, self.recorded, start_time=system.start_time)
+                           system.start_time, 0.0, self.recorded, start_time=system.start_time,
+                           notes=list(self.notes))
         wall_start = _time.perf_counter()
+        try:
+            writer = ResultWriter(csv_path, self.recorded, self.recorded_units,
+                                  self.recorded_columns, self.buses)
+        except ResultsError:
+            self.close()
+            raise
         bar = tqdm(total=n_steps, unit="step", disable=not progress, mininterval=0.5,
                    desc=system.name, leave=False)
         chunk = max(1, n_steps // 200)
         time = system.start_time
-        try:
-            self.initialize()
-            writer.write(time, self._record_values())
-            result.init_time = _time.perf_counter() - wall_start
-            if pacer is not None:
-                pacer.start()
-            for k in range(n_steps):
-                time = self.advance(k, n_steps)
-                result.steps, result.end_time = k + 1, time
-                if (k + 1) % system.decimation == 0 or k + 1 == n_steps:
-                    writer.write(time, self._record_values())
-                if on_step is not None:
-                    on_step(time)
+        requested = interrupts.requested
+        with interrupts.catching_interrupts():
+            try:
+                if requested():
+                    raise SimulationInterrupted(time)
+                self.initialize()
+                writer.write(time)
+                result.init_time = _time.perf_counter() - wall_start
                 if pacer is not None:
-                    pacer.wait(time)
-                if (k + 1) % chunk == 0:
-                    bar.update(chunk)
-        except SimulationError as error:
-            result.status, result.message = "error", str(error)
-            raise
-        except KeyboardInterrupt:
-            result.status = "interrupted"
-            result.message = f"interrupted by the user at t = {time:.9g} s"
-            raise SimulationInterrupted("master", time, "interrupted by the user") from None
-        finally:
-            bar.close()
-            writer.close()
-            self.close()
-            result.wall_time = _time.perf_counter() - wall_start
-            if pacer is not None:
-                report = pacer.report()
-                result.pacing = report.as_dict() if hasattr(report, "as_dict") else dict(report)
-            self._write_summary(out_dir, result)
+                    pacer.start()
+                decimation = system.decimation
+                for k in range(n_steps):
+                    reached = self.advance(k, n_steps)
+                    if self.ended is not None:
+                        self._end_on_request(result, reached, k, writer)
+                        break
+                    time = reached
+                    result.steps, result.end_time = k + 1, time
+                    if (k + 1) % decimation == 0 or k + 1 == n_steps:
+                        writer.write(time)
+                    if on_step is not None:
+                        on_step(time)
+                    if pacer is not None:
+                        pacer.wait(time)
+                    if requested():
+                        if (k + 1) % decimation and k + 1 != n_steps:
+                            writer.write(time)  # the last completed step, between decimated rows
+                        raise SimulationInterrupted(time)
+                    if (k + 1) % chunk == 0:
+                        bar.update(chunk)
+            except SimulationInterrupted as error:
+                result.status, result.message = "interrupted", f"{error} ({interrupts.signal_name() or 'SIGINT'})"
+                raise
+            except KeyboardInterrupt:  # outside the main thread, where no handler is installed
+                result.status = "interrupted"
+                result.message = f"run interrupted at t = {time:.9g} s"
+                raise SimulationInterrupted(time) from None
+            except MasterError as error:
+                result.status, result.message = "error", str(error)
+                raise
+            except Exception as error:
+                result.status, result.message = "error", f"{type(error).__name__}: {error}"
+                raise
+            finally:
+                bar.close()
+                self.close()
+                try:
+                    writer.close()
+                except ResultsError as error:
+                    if result.status in ("ok", "terminated"):
+                        result.status, result.message = "error", str(error)
+                        raise
+                finally:
+                    result.wall_time = _time.perf_counter() - wall_start
+                    result.parquet = writer.parquet_path
+                    if pacer is not None:
+                        report = pacer.report()
+                        result.pacing = report.as_dict() if hasattr(report, "as_dict") else dict(report)
+                    self._write_summary(out_dir, result, started)
         return result
 
-    def _write_summary(self, out_dir: Path, result: RunResult) -> None:
+    def _end_on_request(self, result: RunResult, reached: float, k: int,
+                        writer: ResultWriter) -> None:
+        """An FMU asked to end the run in step k: its row is recorded if the step was completed."""
+        ended = self.ended
+        assert ended is not None
+        h = self.system.step
+        completed = ended.end_time >= reached - 1e-9 * h
+        if completed:
+            result.steps, result.end_time = k + 1, reached
+            writer.write(reached)
+        result.status = "terminated"
+        result.message = (f"{ended.component} asked to end the run at t = {ended.end_time:.9g} s"
+                          + ("" if completed else f" (within the step from {ended.time:.9g} s; "
+                             f"the last row is at {result.end_time:.9g} s)")
+                          + f": {ended.message}")
+
+    def _write_summary(self, out_dir: Path, result: RunResult, started: datetime) -> None:
         summary = {
             "system": result.system, "mode": result.mode, "algorithm": result.algorithm,
             "status": result.status, "message": result.message, "steps": result.steps,
             "end_time_s": result.end_time, "wall_time_s": result.wall_time,
             "init_time_s": result.init_time,
-            "step_s": self.system.step, "csv": result.csv.name, "pacing": result.pacing,
+            "step_s": self.system.step, "decimation": self.system.decimation,
+            "csv": result.csv.name,
+            "parquet": result.parquet.name if result.parquet else None,
+            "pacing": result.pacing,
             "components": {name: c.kind for name, c in self.components.items()},
+            "notes": result.notes,
+            **run_record(self.system, self.components, started, datetime.now(timezone.utc)),
         }
-        (out_dir / "run.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        try:
+            (out_dir / "run.json").write_text(json.dumps(summary, indent=2, default=str) + "\n",
+                                              encoding="utf-8")
+        except OSError as error:
+            raise ResultsError.from_os_error(error, out_dir / "run.json") from None
 
     def close(self) -> None:
         for component in self.components.values():

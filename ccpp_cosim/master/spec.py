@@ -100,6 +100,12 @@ class SystemSpec:
     description: str = ""
     hil: HilSpec | None = None
     path: Path | None = None
+    #: Values set over the file's (``--set``, a sweep's values), in the order given.
+    overrides: tuple[tuple[str, Scalar], ...] = ()
+    #: Where a value came from when not from the system file itself, by value key
+    #: (``component.variable``, or ``component.variable@time`` for an event): ``--set x``, an
+    #: SSP parameter set's file and item.
+    origins: dict[str, str] = field(default_factory=dict)
 
     def component(self, name: str) -> ComponentSpec:
         for spec in self.components:
@@ -326,20 +332,31 @@ def event_index(system: SystemSpec, name: str) -> int | None:
     return None
 
 
-def apply_values(system: SystemSpec, values: dict[str, Scalar]) -> SystemSpec:
+def value_key(target: tuple[str, str], time: float | None = None) -> str:
+    """The key of a parameter or start value (``c.v``) or of an event's value (``c.v@t``)."""
+    return ".".join(target) + ("" if time is None else f"@{time:.12g}")
+
+
+def apply_values(system: SystemSpec, values: dict[str, Scalar],
+                 source: str = "override") -> SystemSpec:
     """The system with the values set: ``component.parameter`` (a parameter or start value),
     ``component.variable@time`` (the value of the event at that time) or ``system.step`` /
-    ``system.stop_time``."""
+    ``system.stop_time``. Each is recorded in ``overrides``, and its origin as
+    ``"<source> <name>"`` (``--set bldc.mode``)."""
     components = {spec.name: spec for spec in system.components}
     events = list(system.events)
-    changes: dict[str, Any] = {}
+    origins = dict(system.origins)
+    changes: dict[str, Any] = {"overrides": system.overrides + tuple(values.items()),
+                               "origins": origins}
     for name, value in values.items():
         if "@" in name:
             k = event_index(system, name)
             if k is None:
                 raise KeyError(f"no event {name!r}")
             events[k] = replace(events[k], value=value)
+            origins[value_key(events[k].target, events[k].time)] = f"{source} {name}"
             continue
+        origins[name] = f"{source} {name}"
         owner, _, variable = name.partition(".")
         if owner == "system" and owner not in components:
             changes[variable] = float(value)

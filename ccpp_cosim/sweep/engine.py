@@ -27,7 +27,8 @@ from typing import Any, Literal
 
 from tqdm import tqdm
 
-from ccpp_cosim.master.errors import MasterError
+from ccpp_cosim.master import interrupts
+from ccpp_cosim.master.errors import MasterError, ResultsError, SimulationInterrupted
 from ccpp_cosim.master.results import read_results
 from ccpp_cosim.master.runner import Simulation
 from ccpp_cosim.master.spec import Scalar, SystemSpec
@@ -169,12 +170,25 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, n_workers: int | None = None
     """
     start = _time.perf_counter()
     out_dir = Path(out_dir).resolve()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ResultsError.from_os_error(error, out_dir) from None
+    with interrupts.catching_interrupts():
+        return _run_sweep(spec, out_dir, start, n_workers, scheduler, client, keep, retry_failed,
+                          restart, progress, fmu_dir, check)
+
+
+def _run_sweep(spec: SweepSpec, out_dir: Path, start: float, n_workers: int | None,
+               scheduler: str | None, client: Any, keep: Keep, retry_failed: bool, restart: bool,
+               progress: bool, fmu_dir: Path | None, check: bool) -> SweepResult:
     table_path = out_dir / TABLE_NAME
     if restart:
         table_path.unlink(missing_ok=True)
         table_path.with_suffix(".parquet").unlink(missing_ok=True)
     units = check_sweep(spec, fmu_dir) if check else {}
+    if interrupts.requested():
+        raise SimulationInterrupted(_time.perf_counter() - start, "sweep", " before its first run")
     cases = spec.runs()
     table = ResultTable(table_path, table_columns(spec.parameters, [f.name for f in spec.figures]))
     _write_manifest(spec, out_dir, cases, units)
@@ -188,7 +202,10 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, n_workers: int | None = None
                 n_workers, scheduler)
             with owned as active:
                 failed = _submit_all(active, spec, todo, out_dir, table, ran_ids, keep, progress,
-                                     fmu_dir)
+                                     fmu_dir, start)
+    except SimulationInterrupted:
+        _mark_interrupted(out_dir)
+        raise
     finally:
         parquet = table.finish(case.run_id for case in cases)
         with contextlib.suppress(OSError):
@@ -197,10 +214,36 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, n_workers: int | None = None
                        failed, _time.perf_counter() - start, ran_ids)
 
 
+def _mark_interrupted(out_dir: Path) -> None:
+    manifest = out_dir / "sweep.json"
+    with contextlib.suppress(OSError, ValueError):
+        data = json.loads(manifest.read_text(encoding="utf-8"))
+        data["status"] = "interrupted"
+        manifest.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+
+
+def _finished(futures: dict[Any, Case], start: float, total: int,
+              ran_ids: list[str]) -> Iterator[Any]:
+    """The futures as they finish (polled); on SIGINT/SIGTERM, noted by the master's handler,
+    a SimulationInterrupted within a tenth of a second."""
+    pending = list(futures)
+    while pending:
+        if interrupts.requested():
+            raise SimulationInterrupted(_time.perf_counter() - start, "sweep",
+                                        f" of wall time, after {len(ran_ids)} of {total} runs "
+                                        "(the table has every finished run)")
+        done = [future for future in pending if future.done()]
+        if not done:
+            _time.sleep(0.1)
+            continue
+        finished = {id(future) for future in done}
+        pending = [future for future in pending if id(future) not in finished]
+        yield from done
+
+
 def _submit_all(client: Any, spec: SweepSpec, todo: list[Case], out_dir: Path,
                 table: ResultTable, ran_ids: list[str], keep: Keep, progress: bool,
-                fmu_dir: Path | None) -> int:
-    from dask.distributed import as_completed
+                fmu_dir: Path | None, start: float) -> int:
 
     # The system goes with every task rather than scattered once: a scattered copy dies with
     # the workers that hold it (a run that crashes two workers would cancel every run after it).
@@ -217,7 +260,7 @@ def _submit_all(client: Any, spec: SweepSpec, todo: list[Case], out_dir: Path,
     bar = tqdm(total=len(todo), unit="run", desc=spec.name, disable=not progress,
                file=sys.stderr)
     try:
-        for future in as_completed(futures):
+        for future in _finished(futures, start, len(todo), ran_ids):
             case = futures[future]
             if future.status == "finished":
                 row = future.result()

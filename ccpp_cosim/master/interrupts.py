@@ -1,0 +1,61 @@
+"""SIGINT and SIGTERM caught by the master, acted on between FMU calls.
+
+A Python FMU, an in-process model and the rig proxy run in the master's interpreter, so Python's
+default SIGINT handler would raise KeyboardInterrupt inside whatever model code is running: a
+pythonfmu callback turns it into a Fatal status, a numba kernel into a SystemError, the proxy's
+link wait into a lost step. The handler here only notes the signal; the master checks the note
+after each step (and after initialisation) and ends the run as an interruption. Blocking calls
+that the signal wakes (sleep, the serial link's select) resume by themselves (PEP 475), so a
+model never sees it.
+
+Handlers can only be installed in the main thread; elsewhere :func:`catching_interrupts` does
+nothing and the caller's own handling applies.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+_received: list[int] = []
+_depth = 0
+
+
+def _note(signum: int, frame: FrameType | None) -> None:
+    _received.append(signum)
+
+
+def requested() -> bool:
+    """Whether SIGINT or SIGTERM arrived since the outermost :func:`catching_interrupts` began."""
+    return bool(_received)
+
+
+def signal_name() -> str:
+    return signal.Signals(_received[0]).name if _received else ""
+
+
+@contextmanager
+def catching_interrupts() -> Iterator[None]:
+    """Within: SIGINT and SIGTERM are noted, not raised (re-entrant; the outermost restores the
+    previous handlers on leaving)."""
+    global _depth
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {}
+    if _depth == 0:
+        _received.clear()
+        previous = {signum: signal.signal(signum, _note) for signum in SIGNALS}
+    _depth += 1
+    try:
+        yield
+    finally:
+        _depth -= 1
+        if _depth == 0:
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
