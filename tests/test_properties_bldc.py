@@ -6,7 +6,8 @@ Balance over a run of two random segments (a start or a change of reference, loa
     electrical input = copper loss + work on the load + friction + Δ(½Jω² + magnetic energy)
 
 Table 2's kt and ke differ by 0.17 %, so the conversion itself is that far from conservative:
-the issue's 0.5 % there; with kt = ke the models must close to 1e-4.
+the issue's 0.5 % there. With kt = ke what is left is each mode's integration error:
+:data:`CONSERVATIVE_TOLERANCE`.
 """
 
 from __future__ import annotations
@@ -39,6 +40,12 @@ operating_point = st.fixed_dictionaries({
     "theta_m_0": st.floats(0.0, 6.28),          # rad
 })
 
+#: With kt = ke, per mode: switching (RK4, substeps ending on Hall edges, diode turn-off and
+#: Coulomb stop; worst seen 1e-6); average-value (RK4 at 100 us on the amplifier's 1 kHz
+#: current loop, whose start transients lose up to 4e-4 of a small run's energy, shrinking as
+#: h^4: 2e-5 at 50 us); first-order (Simpson on the exact trajectory; 1e-12).
+CONSERVATIVE_TOLERANCE = {0: 1e-4, 1: 1e-3, 2: 1e-9}
+
 #: The issue's point: 7 V reference, 1.36 N.m load, 1.7 A, the average mode 7 % off.
 ISSUE_POINT = ({"amp_mode": 0, "direction": 1, "kt": DEFAULTS.kt, "B": 0.0, "T_coulomb": 0.0,
                 "omega_0": 62.0, "theta_m_0": 0.0},
@@ -61,7 +68,7 @@ def run_segments(mode: int, values: dict, segments: list[dict]) -> BldcMotor:
 
 
 @pytest.mark.parametrize("mode", [0, 1, 2], ids=["switching", "average", "first-order"])
-@bounded(25)
+@bounded(200)
 @given(values=operating_point, segments=st.lists(segment, min_size=2, max_size=2))
 @example(*ISSUE_POINT)
 def test_energy_balance_of_every_mode(mode: int, values: dict, segments: list[dict]) -> None:
@@ -71,7 +78,7 @@ def test_energy_balance_of_every_mode(mode: int, values: dict, segments: list[di
     scale = max(abs(e["electrical_in"]), flows)
     if scale < 1e-3:  # J: a motor that neither ran nor was driven
         return
-    tolerance = 5e-3 if values["kt"] != KE else 1e-4
+    tolerance = 5e-3 if values["kt"] != KE else CONSERVATIVE_TOLERANCE[mode]
     assert abs(e["electrical_in"] - used) <= tolerance * scale, e
 
 

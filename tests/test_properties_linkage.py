@@ -33,7 +33,7 @@ BOX_LOW, BOX_HIGH = -0.70, 0.62
 displacements = st.tuples(*(st.floats(BOX_LOW, BOX_HIGH) for _ in range(3)))
 
 
-@bounded(150)
+@bounded(300)
 @given(setting=settings)
 @example((29.0, 20.0, 20.0))
 @example((-29.0, -20.0, 20.0))
@@ -54,14 +54,14 @@ def _round_trip_of_displacements(lengths: np.ndarray) -> None:
     np.testing.assert_allclose(again, lengths, rtol=0, atol=DISPLACEMENT_TOL_IN)
 
 
-@bounded(150)
+@bounded(300)
 @given(lengths=displacements)
 def test_inverse_inverts_forward_over_reachable_displacements(
         lengths: tuple[float, float, float]) -> None:
     _round_trip_of_displacements(np.array(lengths))
 
 
-@bounded(100)
+@bounded(200)
 @given(setting=st.tuples(st.floats(-COLLECTIVE_MAX_DEG - 1e-3, COLLECTIVE_MAX_DEG + 1e-3),
                          st.floats(-CYCLIC_MAX_DEG - 1e-3, CYCLIC_MAX_DEG + 1e-3),
                          st.floats(-CYCLIC_MAX_DEG - 1e-3, CYCLIC_MAX_DEG + 1e-3)),

@@ -156,7 +156,7 @@ def master_run(blocks: list[Block], names: list[str], declared: list[int],
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-@bounded(40)
+@bounded(100)
 @given(wiring=wirings(), data=st.data())
 def test_any_declaration_order_gives_the_hand_stepped_scheme(
         algorithm: str, wiring: tuple[list[Block], float, int], data: st.DataObject) -> None:

@@ -99,7 +99,7 @@ def operating_point(name: str, fraction: float, advance: float) -> tuple:
 
 
 @pytest.mark.parametrize("name", list(ROTORS))
-@bounded(40)
+@bounded(200)
 @given(fraction=speed_fraction, advance=advance_ratio, setting=settings_deg)
 def test_reversed_rotation_is_the_mirror_image(name: str, fraction: float, advance: float,
                                                setting: tuple[float, float, float]) -> None:
@@ -114,7 +114,7 @@ def test_reversed_rotation_is_the_mirror_image(name: str, fraction: float, advan
 
 
 @pytest.mark.parametrize("name", list(SYMMETRIC))
-@bounded(30)
+@bounded(100)
 @given(fraction=speed_fraction, setting=settings_deg)
 def test_reversed_rotation_in_hover_reverses_every_load_but_the_power(
         name: str, fraction: float, setting: tuple[float, float, float]) -> None:
@@ -127,7 +127,7 @@ def test_reversed_rotation_in_hover_reverses_every_load_but_the_power(
 
 
 @pytest.mark.parametrize("name", list(ROTORS))
-@bounded(40)
+@bounded(200)
 @given(fraction=speed_fraction, advance=advance_ratio, setting=settings_deg)
 def test_cyclic_phase_turned_by_90_degrees_turns_side_force_and_moment(
         name: str, fraction: float, advance: float, setting: tuple[float, float, float]) -> None:
@@ -143,13 +143,14 @@ def test_cyclic_phase_turned_by_90_degrees_turns_side_force_and_moment(
     inflow = loads.steady_inflow(rotor, omega, v_axial, *np.radians(setting))
     inflow_turned = loads.steady_inflow(rotor, omega, v_axial,
                                         *np.radians((collective, -cyclic2, cyclic1)))
-    size = max(abs(inflow.v_cos), abs(inflow.v_sin)) + 1e-9 * np.max(np.abs(inflow.axisymmetric))
-    assert abs(inflow_turned.v_cos + inflow.v_sin) <= 1e-7 * size
-    assert abs(inflow_turned.v_sin - inflow.v_cos) <= 1e-7 * size
+    # to the solve's tolerance, and to rounding in the tip speed where there is no inflow
+    bound = 1e-7 * max(abs(inflow.v_cos), abs(inflow.v_sin)) + 1e-12 * abs(omega) * rotor.radius
+    assert abs(inflow_turned.v_cos + inflow.v_sin) <= bound
+    assert abs(inflow_turned.v_sin - inflow.v_cos) <= bound
 
 
 @pytest.mark.parametrize("name", list(ROTORS))
-@bounded(40)
+@bounded(200)
 @given(fraction=speed_fraction, advance=advance_ratio, setting=settings_deg,
        shaft_angle=st.floats(0.0, 2 * math.pi), turn=st.floats(-math.pi, math.pi),
        pitch_error=st.lists(st.floats(-0.05, 0.05), min_size=4, max_size=4))
