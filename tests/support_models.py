@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 
 from ccpp_cosim.model import Model, real
@@ -21,15 +22,25 @@ class FailingModel(Model):
         self.y = t + dt
 
 
+#: Environment variable naming a file: a held SlowModel waits at its first step until it exists.
+GATE_VARIABLE = "CCPP_TEST_GATE"
+
+
 class SlowModel(Model):
-    """Sleeps ``delay`` [s] per step: a long run to interrupt."""
+    """Sleeps ``delay`` [s] per step: a long run to interrupt. With ``held`` > 0 its first step
+    also waits until the file named by ``$CCPP_TEST_GATE`` exists, so a test decides when (and
+    whether) such runs can finish, whatever the machine's speed."""
 
     variables = (
         real("y", "output", 0.0, "s", "time"),
         real("delay", "parameter", 0.002, "s", "wall time per step"),
+        real("held", "parameter", 0.0, "1", "> 0: wait for the gate file before the first step"),
     )
 
     def step(self, t: float, dt: float) -> None:
+        gate = os.environ.get(GATE_VARIABLE)
+        while self.held > 0 and gate and not os.path.exists(gate):
+            time.sleep(0.01)
         time.sleep(self.delay)
         self.y = t + dt
 

@@ -23,6 +23,7 @@ from ccpp_cosim.sweep.engine import dask_client
 from ccpp_cosim.sweep.plots import heat_map_grid, plot_sweep
 
 from conftest import LAG_WRAPPER, TESTS
+from support_models import GATE_VARIABLE
 
 STOP = 1.0
 
@@ -262,8 +263,9 @@ def write_spec(folder: Path, delay: float | None = None) -> Path:
             '[system]\nname = "slow"\nstep = 0.01\nstop_time = 1.0\n'
             '[components.clock]\nmodel = "support_models:SlowModel"\n'
             f'parameters = {{ delay = {delay} }}\n', encoding="utf-8")
+        # 12 runs: the first two free, the other ten held at the gate (support_models.SlowModel)
         text = ('[sweep]\nname = "slow"\nsystem = "slow.toml"\n'
-                '[parameters]\n"clock.delay" = { start = 0.004, stop = 0.005, num = 12 }\n'
+                '[parameters]\n"clock.held" = { start = -0.1, stop = 1.0, num = 12 }\n'
                 '[figures]\ny = { signal = "clock.y", kind = "final" }\n')
     spec = folder / "spec.toml"
     spec.write_text(text, encoding="utf-8")
@@ -297,25 +299,28 @@ def test_command_names_a_bad_parameter_in_one_line(tmp_path: Path,
 
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes_without_redoing_them(
         tmp_path: Path) -> None:
+    # Deterministic wherever the signal lands: the two free runs finish, the ten held ones cannot
+    # until the gate file exists, which it does only for the rerun.
     spec = write_spec(tmp_path / "spec", delay=0.004)
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+    gate = tmp_path / "gate"
+    env = {**os.environ, GATE_VARIABLE: str(gate), "PYTHONPATH": os.pathsep.join(
         [str(TESTS), os.environ.get("PYTHONPATH", "")])}
     command = [sys.executable, "-m", "ccpp_cosim.cli", "sweep", str(spec), "--out", str(out),
                "--workers", "2", "--no-plots", "--no-progress"]
     process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)
     table = out / "results.csv"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        if table.is_file() and len(table.read_text().splitlines()) >= 3:
-            break
+    deadline = time.monotonic() + 120
+    while not (table.is_file() and len(table.read_text().splitlines()) >= 3):
+        assert time.monotonic() < deadline and process.poll() is None, "the free runs never ended"
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
     done = read_table(table)["run_id"].tolist()
-    assert 2 <= len(done) < 12
+    assert len(done) == 2
+    gate.touch()
     rerun = subprocess.run(command, env=env, capture_output=True, text=True, timeout=120)
     assert rerun.returncode == 0, rerun.stderr
     assert f"ran {12 - len(done)}, skipped {len(done)} already done" in rerun.stdout
