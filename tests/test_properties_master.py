@@ -11,7 +11,11 @@ stepped by hand here, from its definition rather than from the master's code:
   step (the value at t + h, already computed);
 - Jacobi: each block sees its upstream's output of the previous step (the value at t);
 - the blocks over a step with their input u held: step source y = value(t + h), gain y = k·u,
-  sum y = a·u1 + b·u2, lag y ← K·u + (y − K·u)·exp(−h/T) (its ODE solved exactly).
+  sum y = a·u1 + b·u2, lag y ← K·u + (y − K·u)·exp(−h/T) (its ODE solved exactly);
+- a block at rate r steps every r base steps over r·h (the last step cut at the stop time), from
+  the inputs on the buses when it starts, and its output reaches the buses when its step ends
+  (held there in between); in Gauss–Seidel order a block sees an upstream's output that
+  reached the buses earlier in the same base step.
 """
 
 from __future__ import annotations
@@ -60,6 +64,7 @@ class Block:
     kind: str
     parameters: dict
     upstream: tuple[int, ...]  # indices of the blocks feeding the inputs, all lower than its own
+    rate: int = 1               # steps every ``rate`` base steps
 
 
 weight = st.floats(-2.0, 2.0)
@@ -87,7 +92,7 @@ def wirings(draw: st.DrawFn) -> tuple[list[Block], float, int]:
                           "y0": draw(level)}
         else:
             parameters = {"a": draw(weight), "b": draw(weight)}
-        blocks.append(Block(kind, parameters, upstream))
+        blocks.append(Block(kind, parameters, upstream, draw(st.sampled_from([1, 1, 2, 3]))))
     return blocks, step, n_steps
 
 
@@ -97,16 +102,16 @@ def hand_stepped(blocks: list[Block], algorithm: str, step: float, n_steps: int)
         p = block.parameters
         return p["final"] if t >= p["t_step"] else p["initial"]
 
-    def through(block: Block, state: float, inputs: list[float], t: float) -> float:
+    def through(block: Block, state: float, inputs: list[float], t: float, dt: float) -> float:
         p = block.parameters
         if block.kind == "source":
-            return source_value(block, t + step)
+            return source_value(block, t + dt)
         if block.kind == "gain":
             return p["k"] * inputs[0]
         if block.kind == "sum":
             return p["a"] * inputs[0] + p["b"] * inputs[1]
         target = p["K"] * inputs[0]
-        return target + (state - target) * math.exp(-step / p["T"])
+        return target + (state - target) * math.exp(-dt / p["T"])
 
     y: list[float] = []
     for block in blocks:
@@ -119,12 +124,19 @@ def hand_stepped(blocks: list[Block], algorithm: str, step: float, n_steps: int)
             y.append(p["k"] * y[block.upstream[0]])
         else:
             y.append(p["a"] * y[block.upstream[0]] + p["b"] * y[block.upstream[1]])
-    rows = [list(y)]
+    bus = list(y)  # what the other blocks see; y is each block's own state
+    rows = [list(bus)]
     for k in range(n_steps):
-        seen = y if algorithm == "gauss-seidel" else list(y)
+        seen = bus if algorithm == "gauss-seidel" else list(bus)
+        ends = k + 1 == n_steps
         for index, block in enumerate(blocks):
-            y[index] = through(block, y[index], [seen[j] for j in block.upstream], k * step)
-        rows.append(list(y))
+            if k % block.rate == 0:
+                dt = min(block.rate, n_steps - k) * step
+                y[index] = through(block, y[index], [seen[j] for j in block.upstream],
+                                   k * step, dt)
+            if (k + 1) % block.rate == 0 or ends:
+                bus[index] = y[index]
+        rows.append(list(bus))
     return np.array(rows)
 
 
@@ -140,7 +152,8 @@ def master_run(blocks: list[Block], names: list[str], declared: list[int],
         "system": {"name": "wiring", "step": step, "stop_time": n_steps * step,
                    "algorithm": algorithm},
         "components": {names[i]: {"model": MODELS[blocks[i].kind],
-                                  "parameters": dict(blocks[i].parameters)} for i in declared},
+                                  "parameters": dict(blocks[i].parameters),
+                                  "rate": blocks[i].rate} for i in declared},
         "connections": [connections[i] for i in connection_order],
     }
     simulation = Simulation(parse_system(data), mode="in-process")
