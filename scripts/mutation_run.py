@@ -48,7 +48,9 @@ FLOAT_CODE_EXCLUDES = (BITWISE, r"core/RemoveDecorator$")
 
 @dataclass(frozen=True)
 class Package:
-    """One unit of the mutation run: the source it mutates and the tests that exercise it.
+    """One unit of the mutation run: the source it mutates and the tests that exercise it, in
+    the order they run (``pytest -x`` stops at the first failure: the quick, targeted tests
+    first, the property tests, which take longest, last).
 
     ``modules`` entries are a path, or ``path::name,name`` to mutate only those functions,
     methods (``Class.method``) or classes of the file.
@@ -65,31 +67,34 @@ EXCHANGE = ("Component.bind,Component.set_values,Component.check_finite,"
             "ModelComponent.set_values,ModelComponent.exit_initialization,ModelComponent.bind,"
             "ModelComponent.write_inputs,ModelComponent.read_outputs,ModelComponent.do_step,"
             "FmuComponent.set_values,FmuComponent.bind,FmuComponent.write_inputs,"
-            "FmuComponent.read_outputs,FmuComponent.do_step")
+            "FmuComponent.read_outputs,FmuComponent.do_step,FmuComponent._write_strings,"
+            "FmuComponent._read_strings")
 
 PACKAGES: dict[str, Package] = {
     "linkage": Package(
         modules=("ccpp_cosim/linkage/polynomial.py", "ccpp_cosim/linkage/kinematics.py",
                  "ccpp_cosim/linkage/blades.py"),
-        tests=("tests/test_pins_linkage.py", "tests/test_linkage.py", "tests/test_linkage_model.py"),
-        sample=100),
+        tests=("tests/test_pins_linkage.py", "tests/test_linkage.py", "tests/test_linkage_model.py",
+               "tests/test_properties_linkage.py"),
+        sample=60),
     "bldc": Package(
         modules=tuple(f"ccpp_cosim/bldc/{name}.py" for name in (
             "amplifier", "average", "commutation", "first_order", "hall", "layout", "mechanics",
             "motor", "parameters", "phases", "switching")),
-        tests=("tests/test_pins_bldc.py", "tests/test_bldc.py"),
-        sample=100),
+        tests=("tests/test_pins_bldc.py", "tests/test_bldc.py", "tests/test_properties_bldc.py"),
+        sample=60),
     "propeller": Package(
         modules=("ccpp_cosim/propeller/sections.py", "ccpp_cosim/propeller/elements.py",
                  "ccpp_cosim/propeller/airfoil.py"),
         tests=("tests/test_pins_propeller.py", "tests/test_propeller_kernel.py",
-               "tests/test_propeller.py", "tests/test_propeller_model.py"),
-        sample=80),
+               "tests/test_propeller.py", "tests/test_propeller_model.py",
+               "tests/test_properties_propeller.py"),
+        sample=50),
     "master": Package(
         modules=("ccpp_cosim/master/graph.py", "ccpp_cosim/master/runner.py",
                  f"ccpp_cosim/master/components.py::{EXCHANGE}"),
-        tests=("tests/test_pins_master.py", "tests/test_master.py"),
-        sample=80),
+        tests=("tests/test_pins_master.py", "tests/test_master.py", "tests/test_properties_master.py"),
+        sample=60),
     "controller": Package(
         modules=("ccpp_cosim/controller/pid.py", "ccpp_cosim/controller/speed_loop.py",
                  "ccpp_cosim/controller/pitch_loop.py"),
@@ -98,7 +103,7 @@ PACKAGES: dict[str, Package] = {
         sample=80),
     "protocol": Package(
         modules=("ccpp_cosim/hw/protocol.py",),
-        tests=("tests/test_pins_protocol.py", "tests/test_hw_protocol.py"),
+        tests=("tests/test_pins_protocol.py", "tests/test_hw_protocol.py", "tests/test_properties_protocol.py"),
         sample=120,
         exclude_operators=(r"core/RemoveDecorator$",)),
 }
@@ -196,10 +201,13 @@ def initialise(name: str, package: Package, session: Path, root: Path, sample: i
                 skipped["outside the selected definitions"].append(item.job_id)
             else:
                 candidates.append(item.job_id)
-        chosen = candidates
-        if sample is not None and sample < len(candidates):
-            chosen = sorted(random.Random(seed).sample(candidates, sample), key=candidates.index)
-            skipped[f"not in the sample (seed {seed})"] = [job for job in candidates if job not in set(chosen)]
+        # A seeded shuffle: any prefix of the run order is itself a random sample, so a run cut
+        # short by --max-minutes still estimates the score without bias.
+        count = len(candidates) if sample is None else min(sample, len(candidates))
+        chosen = random.Random(seed).sample(candidates, count)
+        unsampled = set(candidates) - set(chosen)
+        if unsampled:
+            skipped[f"not in the sample (seed {seed})"] = [job for job in candidates if job in unsampled]
         for reason, jobs in skipped.items():
             if jobs:
                 db.set_multiple_results(jobs, WorkResult(worker_outcome=WorkerOutcome.SKIPPED, output=reason))

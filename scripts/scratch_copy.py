@@ -13,14 +13,14 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def describe(commit: str | None) -> str:
-    """What a copy was made from: the commit's full id, or "working tree"."""
+    """What a copy is made from: "commit <full id>", or "working tree"."""
     if commit is None:
         return "working tree"
     found = subprocess.run(["git", "rev-parse", "--verify", f"{commit}^{{commit}}"], cwd=REPO,
                            capture_output=True, text=True)
     if found.returncode != 0:
         raise ValueError(f"no commit {commit!r} in {REPO}")
-    return found.stdout.strip()
+    return f"commit {found.stdout.strip()}"
 
 
 def copy_repository(destination: Path, commit: str | None = None) -> None:
