@@ -285,3 +285,48 @@ def test_event_on_an_output_is_refused_in_plain_words(edges_fmus: dict[str, Path
         Simulation(parse_system(data))
     assert "event at 0.1 s: a.count is an output, which cannot be set" in caught.value.problems
 
+
+
+def test_ssp_parameter_set_values_are_checked_naming_the_set(edges_fmus: dict[str, Path],
+                                                            tmp_path: Path) -> None:
+    ssv = tmp_path / "values.ssv"
+    ssv.write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
+        ' version="1.0" name="values"><ssv:Parameters>'
+        '<ssv:Parameter name="limit"><ssv:Real value="11"/></ssv:Parameter>'
+        '<ssv:Parameter name="gear_in"><ssv:Enumeration value="top"/></ssv:Parameter>'
+        '</ssv:Parameters></ssv:ParameterSet>\n')
+    ssd = tmp_path / "edges.ssd"
+    ssd.write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"'
+        ' version="1.0" name="edges"><ssd:System name="edges"><ssd:Elements>'
+        f'<ssd:Component name="a" source="{edges_fmus["variable"].as_uri()}">'
+        '<ssd:ParameterBindings><ssd:ParameterBinding source="values.ssv"/></ssd:ParameterBindings>'
+        '</ssd:Component></ssd:Elements></ssd:System>'
+        '<ssd:DefaultExperiment startTime="0" stopTime="1"/></ssd:SystemStructureDescription>\n')
+    with pytest.raises(ConnectionCheckError) as caught:
+        Simulation(load_system(ssd))
+    where = f"{ssd}: values.ssv parameter"
+    assert caught.value.problems == [
+        f"{where} 'limit': 11.0 is above the maximum 10",
+        f"{where} 'gear_in': \"top\" is not one of the enumeration's items "
+        "(low = 1, mid = 2, high = 3)"]
+
+
+def test_a_closed_rig_port_is_reported_as_closed_not_as_zero_errors() -> None:
+    from ccpp_cosim.hw.emulator import FaultPlan
+    from ccpp_cosim.hw.proxy import LinkError
+
+    from test_hw_proxy import DT, driven_proxy, rig
+
+    with rig(FaultPlan(vanish_after=10), watchdog_s=0.15) as emulator:
+        proxy = driven_proxy(emulator.device, timeout=0.02, max_link_errors=2,
+                             watchdog_timeout=0.15)
+        with pytest.raises(LinkError) as caught:
+            for k in range(100):
+                proxy.step(k * DT, DT)
+        emulator.wait_until_stopped(3.0)
+    assert "(port closed (read failed:" in str(caught.value), str(caught.value)
+    assert "timeouts 0, CRC errors 0" not in str(caught.value)

@@ -41,6 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="use prebuilt FMUs from this folder (ccpp-cosim build)")
     parser.add_argument("--plot", metavar="SIGNALS", nargs="?", const="", default=None,
                         help="also plot these comma-separated signals (component.variable)")
+    parser.add_argument("--parquet", action="store_true",
+                        help="also write the results as Parquet (needs pyarrow)")
     parser.add_argument("--no-plots", action="store_true", help="write no plots")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     hil = parser.add_argument_group("hardware in the loop")
@@ -188,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
         for note in simulation.notes:
             print(f"note: {note}")
         result = simulation.run(out, progress=not args.no_progress and sys.stderr.isatty(),
-                                pacer=pacer)
+                                pacer=pacer, parquet=args.parquet)
     print(f"{spec.name}: {result.steps} steps to t = {result.end_time:g} s in "
           f"{result.wall_time:.2f} s wall: {result.init_time:.2f} s to load and initialise, "
           f"then {result.stepping_real_time_factor:.1f}x real time")
@@ -197,6 +199,8 @@ def run(args: argparse.Namespace) -> int:
     if pacer is not None:
         print(f"pacing: {pacer.report().summary()}")
     print(f"results: {result.csv}")
+    if result.parquet is not None:
+        print(f"results: {result.parquet}")
     if not args.no_plots:
         figures = list(spec.plots)
         if not figures or args.plot == "":

@@ -132,10 +132,19 @@ class Link:
         except (serial.SerialException, OSError, ValueError) as error:
             raise LinkClosed(f"cannot open {port!r}: {error}") from error
         self._open = True
+        self._closed_why = ""
 
     @property
     def is_open(self) -> bool:
         return self._open
+
+    def health(self) -> str:
+        """What went wrong on the link, for a message: the port closed, or its error counts."""
+        if not self._open:
+            return f"port closed ({self._closed_why})" if self._closed_why else "port closed"
+        c = self.counters
+        return (f"timeouts {c.timeouts}, CRC errors {c.crc_errors}, framing errors "
+                f"{c.framing_errors}")
 
     def close(self) -> None:
         if self._open:
@@ -166,6 +175,7 @@ class Link:
             self._serial.write(data)
         except (serial.SerialException, OSError) as error:
             self.close()
+            self._closed_why = f"write failed: {error}"
             raise LinkClosed(f"{self.port}: write failed: {error}") from error
         self.counters.frames_sent += 1
         return self._tx_seq
@@ -183,6 +193,7 @@ class Link:
                     data += self._serial.read(waiting)
         except (serial.SerialException, OSError) as error:
             self.close()
+            self._closed_why = f"read failed: {error}"
             raise LinkClosed(f"{self.port}: read failed: {error}") from error
         for frame in self._decoder.feed(data):
             self.counters.frames_received += 1

@@ -243,9 +243,7 @@ class HardwareProxy(Model):
         self._consecutive_failures += 1
         self.link_failed_steps += 1
         self.link_ok = False
-        counters = self._link.counters if self._link is not None else None
-        detail = (f"timeouts {counters.timeouts}, CRC errors {counters.crc_errors}, framing "
-                  f"errors {counters.framing_errors}" if counters else "port closed")
+        detail = self._link.health() if self._link is not None else "port closed"
         if self._consecutive_failures >= self.max_link_errors:
             raise LinkError(f"port = {self.port!r}: no valid reply from the rig in "
                             f"{self._consecutive_failures} consecutive steps ({detail})")

@@ -106,7 +106,7 @@ def summarise(runs: Sequence[Run], signals: Sequence[str]) -> list[Summary]:
 
 
 def _cell(value: float) -> str:
-    return "—" if math.isnan(value) else f"{value:.6g}"
+    return "—" if math.isnan(value) else f"{value:.10g}"
 
 
 def table_markdown(rows: Sequence[Summary], units: dict[str, str | None]) -> str:

@@ -22,21 +22,22 @@ from types import FrameType
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-_received: list[int] = []
+#: The signals noted (a list, so that a loop can test it without a call).
+received: list[int] = []
 _depth = 0
 
 
 def _note(signum: int, frame: FrameType | None) -> None:
-    _received.append(signum)
+    received.append(signum)
 
 
 def requested() -> bool:
     """Whether SIGINT or SIGTERM arrived since the outermost :func:`catching_interrupts` began."""
-    return bool(_received)
+    return bool(received)
 
 
 def signal_name() -> str:
-    return signal.Signals(_received[0]).name if _received else ""
+    return signal.Signals(received[0]).name if received else ""
 
 
 @contextmanager
@@ -49,7 +50,7 @@ def catching_interrupts() -> Iterator[None]:
         return
     previous = {}
     if _depth == 0:
-        _received.clear()
+        received.clear()
         previous = {signum: signal.signal(signum, _note) for signum in SIGNALS}
     _depth += 1
     try:

@@ -4,8 +4,8 @@ Each recorded step costs the loop one copy of each typed bus into a block of row
 formatting, no call per signal); full blocks (or every ``flush_interval`` s, for slow runs) go
 to a writer thread, which picks the recorded columns, formats and writes them, and flushes the
 file. With pyarrow the formatting runs in Arrow's C++ code outside the interpreter's lock, so
-it overlaps the stepping, and a Parquet twin of the CSV is written from the same blocks; without
-it the thread formats in Python. Everything captured is on disk when the run stops for any
+it overlaps the stepping where a core is free, and on request a Parquet twin of the CSV is
+written from the same blocks; without pyarrow the thread formats in Python. Everything captured is on disk when the run stops for any
 reason (:meth:`ResultWriter.close`).
 
 The CSV has units in the header (``name [unit]``), Reals in their shortest exact form,
@@ -56,7 +56,7 @@ class ResultWriter:
     def __init__(self, path: Path, names: Sequence[str], units: Sequence[str | None],
                  columns: Sequence[tuple[str, int]], buses: dict[str, np.ndarray],
                  block_rows: int = 4096, flush_interval: float = 0.25,
-                 parquet: bool = True) -> None:
+                 parquet: bool = False) -> None:
         self.path = Path(path)
         self.names, self.units = list(names), list(units)
         header = [column_label("time", "s")] + [column_label(n, u) for n, u in zip(names, units)]
@@ -73,15 +73,19 @@ class ResultWriter:
         self._kinds = [kind for kind, _ in columns]
         self._block_rows = block_rows
         self._flush_interval = flush_interval
-        self._parquet_path = self.path.with_suffix(".parquet") if parquet and _pa else None
+        if parquet and _pa is None:
+            self._file.close()
+            raise ResultsError(self.path.with_suffix(".parquet"), "Parquet needs pyarrow "
+                               "(pip install 'ccpp-cosim[parquet]')")
+        self._parquet_path = self.path.with_suffix(".parquet") if parquet else None
         self._parquet: Any = None
         self._queue: queue.Queue[Any] = queue.Queue(maxsize=8)
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._drain, name="results-writer", daemon=True)
         self._thread.start()
+        self._handed_off = 0
         self._new_block()
         self._last_hand_off = _time.monotonic()
-        self.rows = 0
 
     @property
     def parquet_path(self) -> Path | None:
@@ -95,17 +99,24 @@ class ResultWriter:
         self._targets = [(block, bus) for block, (_, bus) in zip(self._blocks, self._pairs)]
         self._row = 0
 
+    @property
+    def rows(self) -> int:
+        """Rows captured so far."""
+        return self._handed_off + self._row
+
     def write(self, time: float) -> None:
         """Capture the buses' values at ``time`` [s] (the only work done in the loop)."""
         row = self._row
         self._times[row] = time
         for block, bus in self._targets:
             block[row] = bus
-        self._row = row + 1
-        self.rows += 1
-        if self._row == self._block_rows or (
-                row & 63 == 63 and _time.monotonic() - self._last_hand_off > self._flush_interval):
+        row += 1
+        self._row = row
+        if row == self._block_rows or not row & 63 and self._flush_due():
             self._hand_off()
+
+    def _flush_due(self) -> bool:
+        return _time.monotonic() - self._last_hand_off > self._flush_interval
 
     def _hand_off(self) -> None:
         if self._error is not None:
@@ -113,6 +124,7 @@ class ResultWriter:
                 self._error, OSError) else ResultsError(self.path, str(self._error))
         if self._row:
             self._queue.put((self._times, self._blocks, self._row))
+            self._handed_off += self._row
             self._new_block()
         self._last_hand_off = _time.monotonic()
 
@@ -122,6 +134,7 @@ class ResultWriter:
             try:
                 if self._row:
                     self._queue.put((self._times, self._blocks, self._row))
+                    self._handed_off += self._row
                     self._row = 0
             finally:
                 self._queue.put(None)

@@ -127,8 +127,13 @@ class Simulation:
 
     def __init__(self, system: SystemSpec, mode: Mode = "fmu", fmu_dir: Path | None = None,
                  algorithm: Algorithm | None = None,
-                 components: dict[str, Component] | None = None) -> None:
+                 components: dict[str, Component] | None = None,
+                 external_inputs: frozenset[tuple[str, str]] = frozenset()) -> None:
+        """``external_inputs``: unconnected inputs that the caller sets between steps
+        (:meth:`set_input`); the other unconnected inputs without events are constants, set
+        once before initialisation and not again at every step."""
         self.system = system
+        self._external = external_inputs
         self.mode = mode
         self.algorithm: Algorithm = algorithm or system.algorithm
         self.components: dict[str, Component] = {}
@@ -210,12 +215,18 @@ class Simulation:
                                         zip(zip(*rows), (np.intp, np.intp, float, float)))
                             for name, rows in converted.items()}
         self._zeros = np.zeros_like(self.buses["Real"])
+        changing = set(sources) | {e.target for e in system.events} | set(self._external)
         for name, component in self.components.items():
             inputs = {kind: [] for kind in BUS_TYPES}
             outputs = {kind: [] for kind in BUS_TYPES}
             for var in component.variables.values():
-                if (name, var.name) in self.slot and var.causality in ("input", "output"):
-                    (inputs if var.causality == "input" else outputs)[var.type].append(var)
+                key = (name, var.name)
+                if key not in self.slot or var.causality not in ("input", "output"):
+                    continue
+                if var.causality == "output":
+                    outputs[var.type].append(var)
+                elif key in changing:  # a constant one got its value by set_values
+                    inputs[var.type].append(var)
             slots = lambda groups: {kind: np.array([self.slot[(name, v.name)][1]  # noqa: E731
                                                     for v in groups[kind]], dtype=np.intp)
                                     for kind in BUS_TYPES}
@@ -278,6 +289,10 @@ class Simulation:
                            specs[name].rate * system.step, name in self._converters)
                           for name in (order if self.algorithm == "gauss-seidel" else names)]
         self._longest_rate = max(rate for _, rate, _, _ in self._stepping)
+        self._single_rate = self._longest_rate == 1
+        self._plain = [(c.write_inputs, c.do_step, c.read_outputs, rate_h,
+                        c.name if converts else None)
+                       for c, _, rate_h, converts in self._stepping]
         self._events = list(system.events)
         self.ended: SimulationTerminated | None = None
         for spec in system.components:
@@ -327,6 +342,15 @@ class Simulation:
             for component, rate, _, _ in self._stepping:
                 if (k + 1) % rate == 0 or last:
                     component.read_outputs(buses, time + h)
+        elif self._single_rate and not near_end:  # the common step: every component, full length
+            after = time + h
+            for write, do_step, read, dt, name in self._plain:
+                if name is not None:
+                    self._convert_inputs(name)
+                write(buses, time)
+                if (ended := do_step(time, dt)) is not None:
+                    self._note_end(ended)
+                read(buses, after)
         else:
             for component, rate, rate_h, converts in self._stepping:
                 if k % rate == 0:
@@ -365,8 +389,9 @@ class Simulation:
         self.buses[kind][index] = value
 
     def run(self, out_dir: Path, progress: bool = True, pacer: Pacer | None = None,
-            on_step: Callable[[float], None] | None = None) -> RunResult:
-        """Run to the stop time, writing ``<out_dir>/<system name>.csv`` and ``run.json``.
+            on_step: Callable[[float], None] | None = None, parquet: bool = False) -> RunResult:
+        """Run to the stop time, writing ``<out_dir>/<system name>.csv`` and ``run.json``
+        (and ``<system name>.parquet`` with ``parquet``, which needs pyarrow).
 
         Ends with status "ok"; "terminated" when an FMU asked to end the run (rows up to its
         last completed step); raises SimulationInterrupted on SIGINT/SIGTERM (status
@@ -388,7 +413,7 @@ class Simulation:
         wall_start = _time.perf_counter()
         try:
             writer = ResultWriter(csv_path, self.recorded, self.recorded_units,
-                                  self.recorded_columns, self.buses)
+                                  self.recorded_columns, self.buses, parquet=parquet)
         except ResultsError:
             self.close()
             raise
@@ -396,6 +421,7 @@ class Simulation:
                    desc=system.name, leave=False)
         chunk = max(1, n_steps // 200)
         time = system.start_time
+        done = 0  # steps completed
         requested = interrupts.requested
         with interrupts.catching_interrupts():
             try:
@@ -407,24 +433,26 @@ class Simulation:
                 if pacer is not None:
                     pacer.start()
                 decimation = system.decimation
+                advance, write, received = self.advance, writer.write, interrupts.received
                 for k in range(n_steps):
-                    reached = self.advance(k, n_steps)
+                    reached = advance(k, n_steps)
                     if self.ended is not None:
+                        result.steps, result.end_time = done, time
                         self._end_on_request(result, reached, k, writer)
                         break
                     time = reached
-                    result.steps, result.end_time = k + 1, time
-                    if (k + 1) % decimation == 0 or k + 1 == n_steps:
-                        writer.write(time)
+                    done = k + 1
+                    if done % decimation == 0 or done == n_steps:
+                        write(time)
                     if on_step is not None:
                         on_step(time)
                     if pacer is not None:
                         pacer.wait(time)
-                    if requested():
-                        if (k + 1) % decimation and k + 1 != n_steps:
-                            writer.write(time)  # the last completed step, between decimated rows
+                    if received:
+                        if done % decimation and done != n_steps:
+                            write(time)  # the last completed step, between decimated rows
                         raise SimulationInterrupted(time)
-                    if (k + 1) % chunk == 0:
+                    if done % chunk == 0:
                         bar.update(chunk)
             except SimulationInterrupted as error:
                 result.status, result.message = "interrupted", f"{error} ({interrupts.signal_name() or 'SIGINT'})"
@@ -440,6 +468,9 @@ class Simulation:
                 result.status, result.message = "error", f"{type(error).__name__}: {error}"
                 raise
             finally:
+                if result.status != "terminated":
+                    result.steps = done
+                    result.end_time = time
                 bar.close()
                 self.close()
                 try:

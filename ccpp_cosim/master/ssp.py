@@ -172,8 +172,11 @@ def _osp_step(experiment: ET.Element | None) -> float | None:
     return None
 
 
-def read_ssd(ssd_file: Path, shown: Path | None = None) -> dict[str, Any]:
-    """An ``.ssd`` as the data of a system file (what :func:`parse_system` validates)."""
+def read_ssd(ssd_file: Path, shown: Path | None = None,
+             origins: dict[str, str] | None = None) -> dict[str, Any]:
+    """An ``.ssd`` as the data of a system file (what :func:`parse_system` validates);
+    ``origins`` receives where each parameter value came from (``component.name`` -> the
+    parameter set's file and item), for the messages of the value checks."""
     shown = shown or ssd_file
     base = ssd_file.parent
     root = _read_xml(ssd_file, shown, SSD_NAME)
@@ -203,6 +206,7 @@ def read_ssd(ssd_file: Path, shown: Path | None = None) -> dict[str, Any]:
         bindings = element.find(_q(SSD_NS, "ParameterBindings"))
         for binding in (bindings if bindings is not None else []):
             prefix = binding.get("prefix", "")
+            where = f"{shown}: {item} ParameterBinding"
             if binding.find(_q(SSD_NS, "ParameterMapping")) is not None:
                 raise SystemFileError(shown, f"{item} ParameterBinding",
                                       "parameter mappings are not supported")
@@ -210,6 +214,7 @@ def read_ssd(ssd_file: Path, shown: Path | None = None) -> dict[str, Any]:
                 found = read_parameter_set(_resource(base, binding.get("source"), shown,
                                                      f"{item} ParameterBinding"),
                                            shown, f"{item} ParameterBinding")
+                where = f"{shown}: {binding.get('source')}"
             else:
                 inline = binding.find(
                     f"{_q(SSD_NS, 'ParameterValues')}/{_q(SSV_NS, 'ParameterSet')}")
@@ -217,6 +222,9 @@ def read_ssd(ssd_file: Path, shown: Path | None = None) -> dict[str, Any]:
                     continue
                 found = parameter_values(inline, shown, f"{item} ParameterBinding")
             values.update({prefix + key if prefix else key: value for key, value in found.items()})
+            if origins is not None:
+                origins.update({f"{name}.{prefix}{key}": f"{where} parameter {key!r}"
+                                for key in found})
         components[name] = {"fmu": str(fmu), "values": values}
 
     connections = []
@@ -331,4 +339,6 @@ def load_ssp(path: Path | str) -> SystemSpec:
         ssd_file = path
     else:
         ssd_file = unpack(path) / SSD_NAME
-    return parse_system(read_ssd(ssd_file, path), path.resolve())
+    origins: dict[str, str] = {}
+    spec = parse_system(read_ssd(ssd_file, path, origins), path.resolve())
+    return spec.with_changes(origins=origins)

@@ -68,7 +68,8 @@ class Subsystem:
     def reset(self) -> dict[str, float]:
         """Initialise (again) and return the boundary outputs."""
         self.close()
-        self._simulation = Simulation(self.spec, mode="in-process")
+        self._simulation = Simulation(self.spec, mode="in-process",
+                                      external_inputs=frozenset(self.inputs.values()))
         self._simulation.initialize()
         self._k = 0
         return self.read()
