@@ -1,0 +1,78 @@
+"""Pins of the BLDC kernels that kill mutants which survived ``scripts/mutation_run.py bldc``
+(docs/mutation.md), each against a closed form."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ccpp_cosim.bldc import DEFAULTS, BldcMotor
+
+
+def stepped(motor: BldcMotor, duration: float, dt: float = 1e-3) -> BldcMotor:
+    t = 0.0
+    for _ in range(int(round(duration / dt))):
+        motor.step(t, dt)
+        t += dt
+    return motor
+
+
+@pytest.mark.parametrize("duration", [0.05, 0.3])
+def test_first_order_shaft_angle_is_the_integral_of_the_lag(duration: float) -> None:
+    """Thesis eq. 4.1, dω/dt = k_g (ω_des − ω) from rest: ω = ω_des (1 − e^(−k_g t)), so the
+    shaft angle is θ = ω_des (t − (1 − e^(−k_g t)) / k_g), wrapped to [0, 2π)."""
+    v_ref = 5.0
+    motor = BldcMotor(mode=2, v_ref=v_ref)
+    motor.initialize(0.0)
+    stepped(motor, duration)
+    omega_des = (v_ref / 10.0) * DEFAULTS.V_bus / DEFAULTS.ke
+    k_g = DEFAULTS.k_g
+    theta = omega_des * (duration - (1.0 - math.exp(-k_g * duration)) / k_g)
+    assert motor.theta_m == pytest.approx(theta % (2.0 * math.pi), abs=1e-9)
+
+
+@pytest.mark.parametrize("mode", [0, 1, 2])
+def test_shaft_angle_advances_by_the_integral_of_the_speed(mode: int) -> None:
+    """dθ/dt = ω in every mode: over 0.1 s under load the unwrapped shaft angle advances by the
+    integral of the sampled speed (trapezoids at 0.2 ms), and the Hall estimate, which times the
+    angle's edges, reads the shaft speed."""
+    motor = BldcMotor(mode=mode, v_ref=6.0, T_load=0.5)
+    motor.initialize(0.0)
+    t, dt = 0.0, 2e-4
+    for _ in range(1000):                                # 0.2 s: past the start
+        motor.step(t, dt)
+        t += dt
+    angles, speeds = [motor.theta_m], [motor.omega_m]
+    for _ in range(500):
+        motor.step(t, dt)
+        t += dt
+        angles.append(motor.theta_m)
+        speeds.append(motor.omega_m)
+    advance = np.unwrap(np.array(angles))[-1] - angles[0]
+    integral = np.trapezoid(np.array(speeds), dx=dt)
+    assert advance == pytest.approx(integral, rel=1e-3)
+    assert motor.hall_speed_rpm == pytest.approx(motor.speed_rpm, rel=2e-2)
+
+
+@pytest.mark.parametrize("amp_mode, v_ref, t_load, omega_0", [(0, 5.0, 0.5, 40.0), (1, 2.0, 3.0, 47.0)])
+def test_reverse_rotation_mean_torque_of_default_step_within_3e_4_of_a_1_us_run(
+        amp_mode: int, v_ref: float, t_load: float, omega_0: float) -> None:
+    """tests/test_bldc.py's bound on the default step, turning the other way (direction −1):
+    the substeps must end on the Hall edges in reverse too."""
+    def mean_torque(dt_internal: float) -> float:
+        motor = BldcMotor(amp_mode=amp_mode, v_ref=v_ref, T_load=-t_load, omega_0=-omega_0,
+                          direction=-1, dt_internal=dt_internal)
+        motor.initialize(0.0)
+        t, dt, torques = 0.0, 1e-3, []
+        for k in range(120):
+            motor.step(t, dt)
+            t += dt
+            if k >= 20:
+                torques.append(motor.T_e)
+        return float(np.mean(torques))
+
+    reference = mean_torque(1e-6)
+    assert reference < 0.0
+    assert abs(mean_torque(DEFAULTS.dt_internal) - reference) / abs(reference) < 3e-4
