@@ -76,3 +76,19 @@ def test_reverse_rotation_mean_torque_of_default_step_within_3e_4_of_a_1_us_run(
     reference = mean_torque(1e-6)
     assert reference < 0.0
     assert abs(mean_torque(DEFAULTS.dt_internal) - reference) / abs(reference) < 3e-4
+
+
+def test_open_bridge_below_bus_speed_shows_the_back_emfs_at_the_terminals() -> None:
+    """Disabled, coasting below V_bus/ke: no diode conducts, no current flows, so each phase
+    voltage is its back-EMF (v = R i + L di/dt + e with i = 0) and there is no torque."""
+    motor = BldcMotor(mode=0, enable=False, v_ref=0.0, omega_0=30.0)
+    motor.initialize(0.0)
+    t = 0.0
+    for _ in range(30):
+        motor.step(t, 1e-3)
+        t += 1e-3
+        assert (motor.i_a, motor.i_b, motor.i_c, motor.T_e) == (0.0, 0.0, 0.0, 0.0)
+        assert (motor.v_a, motor.v_b, motor.v_c) == pytest.approx((motor.e_a, motor.e_b, motor.e_c),
+                                                                  abs=1e-12)
+    assert max(abs(motor.e_a), abs(motor.e_b), abs(motor.e_c)) == pytest.approx(
+        0.5 * DEFAULTS.ke * motor.omega_m, rel=1e-9)           # flat top E = ke ω / 2
