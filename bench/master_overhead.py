@@ -61,47 +61,52 @@ def ours(fmu: Path, stop: float, out: Path) -> tuple[float, float]:
     return wall, float(last[-1])
 
 
-def hand_written(fmu: Path, stop: float) -> tuple[float, float]:
+def hand_written(fmu: Path, parameter: str, values: tuple[float, ...], steps: int,
+                 record: bool = True) -> tuple[float, float]:
+    """A chain of instances of ``fmu`` (``parameter`` set to each of ``values``; u of the first
+    = 1, y of each into u of the next) on raw fmi2SetReal / fmi2DoStep / fmi2GetReal calls;
+    ``record``: keep every step's outputs in a preallocated array. Each instance is unpacked on
+    its own (pythonfmu FMUs want that)."""
     start = time.perf_counter()
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     dirs, slaves = [], []
-    for k, tau in enumerate(TIME_CONSTANTS):
+    for k, value in enumerate(values):
         unzip = extract(str(fmu))
         dirs.append(unzip)
         slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"lag{k}")
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"c{k}")
         slave.instantiate()
         slave.setupExperiment(startTime=0.0)
-        slave.setReal([vr["T"]], [tau])
+        slave.setReal([vr[parameter]], [value])
         slave.enterInitializationMode()
         slave.exitInitializationMode()
         slaves.append(slave)
     u_ref = (ctypes.c_uint * 1)(vr["u"])
     y_ref = (ctypes.c_uint * 1)(vr["y"])
-    values = [(ctypes.c_double * 1)(0.0) for _ in slaves]
-    values[0][0] = 1.0
+    inputs = [(ctypes.c_double * 1)(0.0) for _ in slaves]
+    inputs[0][0] = 1.0
     outputs = [(ctypes.c_double * 1)(0.0) for _ in slaves]
     calls = [(s.component, s._functions["fmi2SetReal"], s._functions["fmi2DoStep"],
               s._functions["fmi2GetReal"]) for s in slaves]
-    n = int(round(stop / STEP))
-    record = np.empty((n, 3))
-    for k in range(n):
+    kept = np.empty((steps if record else 1, len(slaves)))
+    for k in range(steps):
         t = k * STEP
         for j, (component, set_real, do_step, get_real) in enumerate(calls):
             if j:
-                values[j][0] = outputs[j - 1][0]
-            set_real(component, u_ref, 1, values[j])
+                inputs[j][0] = outputs[j - 1][0]
+            set_real(component, u_ref, 1, inputs[j])
             do_step(component, t, STEP, 1)
             get_real(component, y_ref, 1, outputs[j])
-            record[k, j] = outputs[j][0]
+            if record:
+                kept[k, j] = outputs[j][0]
     for slave in slaves:
         slave.terminate()
         slave.freeInstance()
         slave.freeLibrary()
     for unzip in dirs:
         shutil.rmtree(unzip, ignore_errors=True)
-    return time.perf_counter() - start, float(record[-1, 2])
+    return time.perf_counter() - start, float(outputs[-1][0])
 
 
 def libcosim(fmu: Path, stop: float) -> tuple[float, float] | None:
@@ -163,44 +168,6 @@ def ours_native(fmu: Path, steps: int, decimation: int, out: Path) -> tuple[floa
     return wall, float(rows[-1].split(",")[-1])
 
 
-def hand_written_native(fmu: Path, steps: int) -> tuple[float, float]:
-    """The chain on raw fmi2SetReal / fmi2DoStep / fmi2GetReal calls, nothing recorded."""
-    start = time.perf_counter()
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzip = extract(str(fmu))
-    slaves = []
-    for k, gain in enumerate(NATIVE_GAINS):
-        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"n{k}")
-        slave.instantiate(loggingOn=False)
-        slave.setupExperiment(startTime=0.0)
-        slave.setReal([vr["gain"]], [gain])
-        slave.enterInitializationMode()
-        slave.exitInitializationMode()
-        slaves.append(slave)
-    u_ref = (ctypes.c_uint * 1)(vr["u"])
-    y_ref = (ctypes.c_uint * 1)(vr["y"])
-    values = [(ctypes.c_double * 1)(0.0) for _ in slaves]
-    values[0][0] = 1.0
-    outputs = [(ctypes.c_double * 1)(0.0) for _ in slaves]
-    calls = [(s.component, s._functions["fmi2SetReal"], s._functions["fmi2DoStep"],
-              s._functions["fmi2GetReal"]) for s in slaves]
-    for k in range(steps):
-        t = k * STEP
-        for j, (component, set_real, do_step, get_real) in enumerate(calls):
-            if j:
-                values[j][0] = outputs[j - 1][0]
-            set_real(component, u_ref, 1, values[j])
-            do_step(component, t, STEP, 1)
-            get_real(component, y_ref, 1, outputs[j])
-    for slave in slaves:
-        slave.terminate()
-        slave.freeInstance()
-    shutil.rmtree(unzip, ignore_errors=True)
-    return time.perf_counter() - start, float(outputs[2][0])
-
-
 def best_of(runs: dict, repeat: int) -> dict[str, tuple[float, float]]:
     best: dict[str, tuple[float, float]] = {}
     for _ in range(repeat):  # interleaved, best of N: the machine is shared and noisy
@@ -229,7 +196,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="ccpp_bench_") as tmp:
         fmu = build_fmu(fmu_source(WRAPPER), Path(tmp))
         best = best_of({
-            "hand-written fmpy loop": lambda: hand_written(fmu, args.stop_time),
+            "hand-written fmpy loop": lambda: hand_written(fmu, "T", TIME_CONSTANTS, steps),
             "ccpp-cosim master": lambda: ours(fmu, args.stop_time, Path(tmp) / "out"),
             "libcosimpy": lambda: libcosim(fmu, args.stop_time)}, args.repeat)
         report(f"3 chained pythonfmu lags, {steps} steps of {STEP * 1e3:g} ms "
@@ -242,7 +209,8 @@ def main() -> None:
         native = native_fmu(Path(tmp))
         n = args.native_steps
         best = best_of({
-            "hand-written fmpy loop, nothing recorded": lambda: hand_written_native(native, n),
+            "hand-written fmpy loop, nothing recorded": lambda: hand_written(
+                native, "gain", NATIVE_GAINS, n, record=False),
             "ccpp-cosim master, recording every step": lambda: ours_native(
                 native, n, 1, Path(tmp) / "native-every"),
             "ccpp-cosim master, first and last rows": lambda: ours_native(

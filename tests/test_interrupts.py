@@ -45,14 +45,15 @@ def _rows_in(path: Path) -> int:
         return 0
 
 
-def _interrupt_when(process: subprocess.Popen, csv: Path, rows: int, wait: float = 240) -> str:
-    """SIGINT once ``csv`` has ``rows`` rows; the process's stderr."""
+def _interrupt_when(process: subprocess.Popen, csv: Path, rows: int, wait: float = 240,
+                    signum: int = signal.SIGINT) -> str:
+    """``signum`` (SIGINT) once ``csv`` has ``rows`` rows; the process's stderr."""
     deadline = time.monotonic() + wait
     while time.monotonic() < deadline and process.poll() is None and _rows_in(csv) < rows:
         time.sleep(0.05)
     assert process.poll() is None, process.communicate()[1]
     assert _rows_in(csv) >= rows, f"no rows in {csv} after {wait} s"
-    process.send_signal(signal.SIGINT)
+    process.send_signal(signum)
     _, stderr = process.communicate(timeout=120)
     return stderr
 
@@ -81,15 +82,17 @@ def _check_interrupted(process: subprocess.Popen, stderr: str, out: Path,
     return rows
 
 
-def test_fmu_mode_interrupted_between_steps(tmp_path: Path) -> None:
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_fmu_mode_interrupted_between_steps(tmp_path: Path, signum: int) -> None:
     system = tmp_path / "lag.toml"
     system.write_text(f"[system]\nname = 'lag'\nstep = 0.001\nstop_time = 100000\n"
                       f"[components.lag]\nfmu = '{LAG_WRAPPER}'\n"
                       f"parameters = {{ T = 0.5 }}\nstart = {{ u = 1.0 }}\n")
     out = tmp_path / "out"
     process = _start(["run", str(system), "--out", str(out), "--no-plots"])
-    stderr = _interrupt_when(process, out / "lag.csv", 3000)
+    stderr = _interrupt_when(process, out / "lag.csv", 3000, signum=signum)
     rows = _check_interrupted(process, stderr, out, "lag.csv")
+    assert f"({signal.Signals(signum).name})" in json.loads((out / "run.json").read_text())["message"]
     # the pythonfmu lag is exact for a held input: every row, the last included, on the curve
     np.testing.assert_allclose(rows["lag.y"], 1 - np.exp(-rows["time"] / 0.5), atol=1e-12)
 

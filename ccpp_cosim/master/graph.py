@@ -50,9 +50,10 @@ def conversions(components: Mapping[str, Component], connections: Sequence[Conne
 
 def check_connections(components: Mapping[str, Component], connections: Sequence[Connection],
                       events: Sequence[Event] = (), outputs: Sequence[str] = (),
-                      plotted: Sequence[tuple[str, str]] = ()) -> list[str]:
+                      plotted: Sequence[tuple[str, str]] = (), origin: str = "") -> list[str]:
     """Every problem with the connections, events, recorded and plotted signals (``plotted``:
-    (where, signal) pairs), one sentence each."""
+    (where, signal) pairs), one sentence each; ``origin``, the system file, begins each but
+    the plots' (their ``where`` says it)."""
     problems: list[str] = []
     driven: dict[tuple[str, str], Connection] = {}
 
@@ -110,6 +111,8 @@ def check_connections(components: Mapping[str, Component], connections: Sequence
         elif var.causality not in ("output", "input") or var.type not in BUS_TYPES:
             problems.append(f"outputs: {signal} is {a_or_an(var.causality)}, not a recordable "
                             "input or output")
+    if origin:  # the file the connections, events and outputs came from
+        problems = [f"{origin}: {problem}" for problem in problems]
     for where, signal in plotted:
         component, _, name = signal.partition(".")
         var = components[component].variables.get(name) if component in components else None

@@ -141,12 +141,14 @@ class Simulation:
             for spec in system.components:
                 given = (components or {}).get(spec.name)
                 self.components[spec.name] = given or make_component(spec, system, mode, fmu_dir)
-            plotted = [(system.origins.get(f"plots[{k}]", f"plots[{k}]"), signal)
+            source = str(system.path) if system.path else ""
+            plotted = [(system.origins.get(f"plots[{k}]", f"{source}: plots[{k}]" if source
+                                           else f"plots[{k}]"), signal)
                        for k, plot in enumerate(system.plots)
                        for panel in plot.panels for signal in panel]
             problems = missing_parameters(system, self.components)
             problems += check_connections(self.components, system.connections, system.events,
-                                          system.outputs, plotted)
+                                          system.outputs, plotted, source)
             self.system, value_problems = check_values(system, self.components)
             problems += value_problems
             self._n_steps, self._cut, stop_problem = steps_to_stop(system, self.components)
