@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from ccpp_cosim.hw.link import FrameDecoder, LinkCounters, SequenceTracker
-from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Command, CrcError, Frame, Identity,
+from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Command, CrcError, Frame, Hello, Identity,
                                     MsgType, Nack, ProtocolError, Status, Telemetry, cobs_decode,
                                     cobs_encode, crc16, decode_frame, encode_frame)
 from ccpp_cosim.hw.proxy import _unwrap_time
@@ -79,10 +79,14 @@ def test_every_single_bit_flip_of_a_frame_is_rejected() -> None:
 
 
 def test_payload_quantisation_and_ranges() -> None:
-    command = Command.from_si(3.3334, True, 1, (0.0004, 100.0006, 99_999.9994), (0, 1, -1), 5,
+    command = Command.from_si(3.3334, True, 1, (0.0004, 100.0006, 9_999.9994), (0, 1, -1), 5,
                               0.002)
     assert command.v_ref_mv == 3333 and command.v_ref == pytest.approx(3.333)
-    assert command.pulse_rate_mpps == (0, 100_001, 99_999_999)
+    assert command.pulse_rate_mpps == (0, 100_001, 9_999_999)
+    with pytest.raises(ProtocolError, match="pulse_rate_3"):     # the firmware's 10 000 pulse/s
+        Command.from_si(1.0, True, 1, (0, 0, 10_000.001), (0, 0, 1), 1, 0.01)
+    with pytest.raises(ProtocolError, match="dt"):               # 1 us .. 1 s
+        Command.from_si(1.0, True, 1, (0, 0, 0), (0, 0, 0), 1, 1.000001)
     assert command.dt_us == 2000
     assert Command.unpack(command.pack()) == command
     with pytest.raises(ProtocolError, match="v_ref"):
@@ -143,6 +147,22 @@ def test_vectors_decode_to_their_stated_fields() -> None:
             assert Nack.unpack(frame.payload) == Nack(**fields)
 
 
+def test_limit_vectors_agree_with_the_codec() -> None:
+    stored = json.loads(VECTORS_FILE.read_text(encoding="utf-8"))
+    assert {case["valid"] for case in stored["limits"]} == {True, False}
+    for case in stored["limits"]:
+        payload = bytes.fromhex(case["payload"])
+        message = Command.unpack(payload) if case["kind"] == "command" else Hello.unpack(payload)
+        assert (message.problem() is None) == case["valid"], case["name"]
+
+
+def test_a_frame_longer_than_the_limit_is_a_framing_error() -> None:
+    counters = LinkCounters()
+    long = cobs_encode(bytes([MsgType.HEARTBEAT, 1, 0, 0, 0]) + bytes(400) + b"\x00\x00") + b"\x00"
+    assert FrameDecoder(counters).feed(long) == []
+    assert counters.framing_errors == 1
+
+
 def _harness_lines(stored: dict) -> list[str]:
     hexed = lambda s: s or "-"        # noqa: E731
     lines = [f"crc {stored['crc']['check_input_ascii'].encode().hex()} "
@@ -167,6 +187,8 @@ def _harness_lines(stored: dict) -> list[str]:
         else:
             continue
         lines.append(f"{v['name']} {v['payload']} " + " ".join(str(n) for n in numbers))
+    lines += [f"valid_{case['kind']} {case['payload']} {int(case['valid'])}"
+              for case in stored["limits"]]
     return lines
 
 
@@ -186,7 +208,8 @@ def test_firmware_c_code_agrees_with_the_vectors(tmp_path: Path) -> None:
     n_frames, n_cobs = len(stored["frames"]), len(stored["cobs"])
     n_fields = sum(v["name"] in ("command", "telemetry", "status", "nack", "identity")
                    for v in stored["frames"])
-    assert result.stdout.strip() == f"ok {1 + 2 * n_cobs + 4 * n_frames + n_fields}"
+    n_limits = len(stored["limits"])
+    assert result.stdout.strip() == f"ok {1 + 2 * n_cobs + 4 * n_frames + n_fields + n_limits}"
     telemetry = next(line.split() for line in lines if line.startswith("telemetry"))
     telemetry[2] = "3"                               # a state the payload does not hold
     bad = lines[:1] + [" ".join(telemetry)]

@@ -6,6 +6,14 @@ is silent, refusal of out-of-range commands. Its clock is either the wall clock 
 ``lockstep``: each new COMMAND advances the plant by the command's ``dt`` (repeated step indices
 do not advance it again), which makes HIL tests deterministic.
 
+Safety does not depend on the host or the plant: the watchdog runs in a timer thread of its own
+(it trips while the serve loop is reading, writing or stepping the plant); writes never block (a
+reply the host does not read is dropped and counted in :attr:`RigEmulator.tx_dropped`); the plant
+is stepped outside the lock in slices of at most :data:`PLANT_SLICE` of plant time, and SAFE,
+HELLO and the watchdog are acted on between slices. It applies the limits table
+(:mod:`ccpp_cosim.hw.limits`) and the firmware's stall interlock (Hall edges counted from the
+plant's speed).
+
 Faults are injected on the frames the rig sends (:class:`FaultPlan`); what was injected is counted
 in :attr:`RigEmulator.injected` so a test can compare it with what the host detected.
 """
@@ -22,6 +30,7 @@ import tty
 from collections import Counter
 from dataclasses import dataclass, field
 
+from ccpp_cosim.hw.limits import HALL_EDGES_PER_REV, STALL_EDGE_S, STALL_GRACE_S, STALL_V_REF_MV
 from ccpp_cosim.hw.link import FrameDecoder, LinkCounters, SequenceTracker, wire_time
 from ccpp_cosim.hw.plant import PlantCommand, PlantReading, RigPlant
 from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Capability, Command, FaultFlag, Frame,
@@ -30,6 +39,8 @@ from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Capability, Command, Fault
 from ccpp_cosim.hw.states import WATCHED_STATES, RigState, next_state
 
 LOOP_POLL = 0.002            # s, longest the emulator blocks before it checks its clocks
+WATCHDOG_TICK = 0.002        # s, period of the watchdog timer thread
+PLANT_SLICE = 0.01           # s of plant time, the most the plant is stepped between two reads
 
 
 # ---------------------------------------------------------------- transports
@@ -43,6 +54,7 @@ class PtyChannel:
     def __init__(self) -> None:
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
+        os.set_blocking(self._master, False)
         self.device = os.ttyname(self._slave)
         self.closed = False
 
@@ -55,11 +67,12 @@ class PtyChannel:
         except OSError:
             return b""
 
-    def write(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:
-            written = os.write(self._master, view)
-            view = view[written:]
+    def write(self, data: bytes) -> int:
+        """Write what fits without blocking; returns the number of bytes written."""
+        try:
+            return os.write(self._master, data)
+        except BlockingIOError:
+            return 0
 
     def close(self) -> None:
         """Close both ends: to the host the port vanishes."""
@@ -85,12 +98,15 @@ class TcpChannel:
             if ready:
                 self._client, _ = self._server.accept()
                 self._client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                self._client.setblocking(False)
             return b""
         ready, _, _ = select.select([self._client], [], [], max(timeout, 0.0))
         if not ready:
             return b""
         try:
             data = self._client.recv(4096)
+        except BlockingIOError:
+            return b""
         except OSError:
             data = b""
         if not data:                      # the host hung up; wait for the next one
@@ -98,13 +114,18 @@ class TcpChannel:
             self._client = None
         return data
 
-    def write(self, data: bytes) -> None:
-        if self._client is not None:
-            try:
-                self._client.sendall(data)
-            except OSError:
-                self._client.close()
-                self._client = None
+    def write(self, data: bytes) -> int:
+        """Send what fits without blocking; returns the number of bytes sent."""
+        if self._client is None:
+            return len(data)                  # no host: the bytes go nowhere, as on a UART
+        try:
+            return self._client.send(data)
+        except BlockingIOError:
+            return 0
+        except OSError:
+            self._client.close()
+            self._client = None
+            return len(data)
 
     def close(self) -> None:
         if not self.closed:
@@ -159,10 +180,19 @@ class RigSnapshot:
     command: PlantCommand
     rig_time: float
     safe_events: list[tuple[float, str]] = field(default_factory=list)
+    tx_dropped: int = 0
 
     @property
     def outputs_safe(self) -> bool:
         return self.command.is_safe
+
+
+@dataclass
+class _Advance:
+    """A lockstep COMMAND being stepped: plant time still to go [s], the request to answer."""
+
+    remaining: float
+    request: Frame
 
 
 class RigEmulator:
@@ -188,16 +218,18 @@ class RigEmulator:
         self.watchdog_s = watchdog_s
         self.counters = LinkCounters()
         self.injected: Counter[str] = Counter()
+        self.tx_dropped = 0               # frames not sent whole because the host did not read
         self._decoder = FrameDecoder(self.counters)
         self._rx_seq = SequenceTracker(self.counters)
         self._rng = random.Random(faults.seed)
         self._tx_seq = 0
         self._outbox: list[tuple[float, bytes]] = []
+        self._tail = b""                  # the unsent rest of a frame the port took in part
         self._wire_free_at = 0.0
         self._rx_wire = 0.0
         self._stalled_until = 0.0
         self._stall_done = False
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._boot = time.perf_counter()
@@ -209,7 +241,12 @@ class RigEmulator:
         self.reading: PlantReading = plant.reset()
         self.plant_time = 0.0
         self.last_step: int | None = None
+        self._advance: _Advance | None = None
+        self._deferred: list[Frame] = []
         self._last_rx = self._boot
+        self._hall_edges = 0.0
+        self._last_edge = 0.0             # rig time of the last Hall edge [s]
+        self._stall_armed_at: float | None = None
         self.safe_events: list[tuple[float, str]] = []
 
     @property
@@ -219,7 +256,7 @@ class RigEmulator:
     def snapshot(self) -> RigSnapshot:
         with self._lock:
             return RigSnapshot(self.state, self.fault_flags, self.command, self._rig_time(),
-                               list(self.safe_events))
+                               list(self.safe_events), self.tx_dropped)
 
     # ------------------------------------------------------------ running
 
@@ -249,6 +286,21 @@ class RigEmulator:
 
     def serve(self, duration: float | None = None) -> None:
         """Serve until :meth:`stop`, ``duration`` [s], or the port vanished and the rig is safe."""
+        served = threading.Event()
+        watchdog = threading.Thread(target=self._watch, args=(served,), name="rig-watchdog",
+                                    daemon=True)
+        watchdog.start()
+        try:
+            self._serve(duration)
+        finally:
+            served.set()
+            watchdog.join(1.0)
+            with self._lock:
+                self._make_safe("emulator stopped")
+                if self.state != RigState.FAULT:  # powered down: no host can be running it now
+                    self.state = RigState.IDLE
+
+    def _serve(self, duration: float | None) -> None:
         end = None if duration is None else time.perf_counter() + duration
         while not self._stop.is_set():
             now = time.perf_counter()
@@ -258,7 +310,7 @@ class RigEmulator:
                 time.sleep(min(self._stalled_until - now, LOOP_POLL))
                 continue
             self._flush(now)
-            wait = LOOP_POLL
+            wait = 0.0 if self._advance is not None else LOOP_POLL
             if self._outbox:
                 wait = max(min(wait, self._outbox[0][0] - now), 0.0)
             if self.channel is None:
@@ -268,8 +320,6 @@ class RigEmulator:
                 data = self.channel.read(wait)
             with self._lock:
                 now = time.perf_counter()
-                if not self.lockstep:
-                    self._advance_realtime(now)
                 for frame in self._decoder.feed(data):
                     self._last_rx = now
                     if frame.type == MsgType.HELLO:     # a new session: sequence restarts
@@ -277,14 +327,74 @@ class RigEmulator:
                     if self._rx_seq.observe(frame.seq) == "new":
                         self._rx_wire = (wire_time(len(encode_frame(frame)), self.baudrate)
                                          if self.baudrate else 0.0)
-                        self._handle(frame)
-                self._check_watchdog(now)
+                        self._dispatch(frame)
+            self._step_plant()
             if self.channel is None and self.state not in WATCHED_STATES:
                 break
+
+    def _watch(self, served: threading.Event) -> None:
+        """The watchdog timer: host silence in ARMED or RUNNING makes the rig safe, in FAULT,
+        whatever the serve loop is doing (it holds the lock only between plant slices)."""
+        while not served.wait(WATCHDOG_TICK):
+            with self._lock:
+                self._check_watchdog(time.perf_counter())
+
+    # ------------------------------------------------------------ the plant
+
+    def _step_plant(self) -> None:
+        """One slice of plant time outside the lock: the rest of a lockstep COMMAND, or up to
+        the wall clock in real time."""
         with self._lock:
-            self._make_safe("emulator stopped")
-            if self.state != RigState.FAULT:  # powered down: no host can be running it now
-                self.state = RigState.IDLE
+            if self.lockstep:
+                job = self._advance
+                if job is None:
+                    return
+                dt = min(job.remaining, PLANT_SLICE)
+            else:
+                job = None
+                dt = min(time.perf_counter() - self._boot - self.plant_time, PLANT_SLICE)
+                if dt <= 0.0:
+                    return
+            command = self.command
+        reading = self.plant.advance(command, dt)
+        with self._lock:
+            self.reading = reading
+            self.plant_time += dt
+            self._count_hall_edges(reading.hall_speed_rpm, dt)
+            self._check_stall()
+            if job is not None and self._advance is job:
+                job.remaining -= dt
+                if job.remaining <= 1e-12:
+                    self._advance = None
+                    self._reply(MsgType.TELEMETRY, job.request, self._telemetry())
+                    deferred, self._deferred = self._deferred, []
+                    for frame in deferred:
+                        self._dispatch(frame)
+
+    def _count_hall_edges(self, hall_speed_rpm: float, dt: float) -> None:
+        before = int(self._hall_edges)
+        self._hall_edges += abs(hall_speed_rpm) / 60.0 * HALL_EDGES_PER_REV * dt
+        if int(self._hall_edges) > before:
+            self._last_edge = self._rig_time()
+
+    def _check_stall(self) -> None:
+        """The firmware's stall interlock (PROTOCOL.md § 4): armed from the moment the drive is
+        enabled with a reference above the threshold; the first edge is due within the grace
+        time, each next one within the edge time."""
+        live = (self.state == RigState.RUNNING and self.command.enable
+                and round(self.command.v_ref * 1000) > STALL_V_REF_MV)
+        if not live:
+            self._stall_armed_at = None
+            return
+        now = self._rig_time()
+        if self._stall_armed_at is None:
+            self._stall_armed_at = now
+            return
+        armed = self._stall_armed_at
+        deadline = max(armed + STALL_GRACE_S,
+                       self._last_edge + STALL_EDGE_S if self._last_edge > armed else 0.0)
+        if now > deadline:
+            self._enter_fault(FaultFlag.HALL_STALL, "stall: no Hall edge")
 
     # ------------------------------------------------------------ rig behaviour
 
@@ -295,24 +405,44 @@ class RigEmulator:
         if not self.command.is_safe or not self.safe_events:
             self.safe_events.append((self._rig_time(), reason))
         self.command = self.command.safe()
+        self._stall_armed_at = None
 
     def _enter_fault(self, flag: FaultFlag, reason: str) -> None:
         self.fault_flags |= flag
         self.state = RigState.FAULT
         self._make_safe(reason)
+        job, self._advance = self._advance, None
+        if job is not None:                # the host learns why at once
+            self._reply(MsgType.TELEMETRY, job.request, self._telemetry())
 
     def _check_watchdog(self, now: float) -> None:
         if self.state in WATCHED_STATES and now - self._last_rx > self.watchdog_s:
             self._enter_fault(FaultFlag.WATCHDOG, "watchdog: host silent")
 
-    def _advance_realtime(self, now: float) -> None:
-        target = now - self._boot
-        if target > self.plant_time:
-            self.reading = self.plant.advance(self.command, target - self.plant_time)
-            self.plant_time = target
-
     def _status(self) -> bytes:
         return Status(self.state, self.fault_flags, round(self._rig_time() * 1e6)).pack()
+
+    def _dispatch(self, frame: Frame) -> None:
+        """Handle a new frame, or hold it while a lockstep COMMAND is being stepped: SAFE and
+        HELLO end that COMMAND at once, a retry of it only changes which request is answered."""
+        job = self._advance
+        if job is not None:
+            if frame.type in (MsgType.SAFE, MsgType.HELLO):
+                self._advance = None
+            elif frame.type == MsgType.COMMAND and self._same_step(frame, job.request):
+                job.request = frame
+                return
+            else:
+                self._deferred.append(frame)
+                return
+        self._handle(frame)
+
+    @staticmethod
+    def _same_step(frame: Frame, request: Frame) -> bool:
+        try:
+            return Command.unpack(frame.payload).step == Command.unpack(request.payload).step
+        except ProtocolError:
+            return False
 
     def _handle(self, frame: Frame) -> None:
         try:
@@ -339,14 +469,18 @@ class RigEmulator:
         if hello.version != PROTOCOL_VERSION:
             self._nack(frame, NackCode.BAD_VERSION)
             return
-        if hello.watchdog_ms > 0:
-            self.watchdog_s = hello.watchdog_ms / 1000.0
+        if hello.problem() is not None:
+            self._nack(frame, NackCode.BAD_VALUE)
+            return
+        self.watchdog_s = hello.watchdog_ms / 1000.0
         self.state = next_state(self.state, MsgType.HELLO)
         self._make_safe("hello")
+        self._deferred.clear()
         if self.lockstep:  # an emulated run starts from the plant's initial state, as its twin does
             self.reading = self.plant.reset()
             self.plant_time = 0.0
             self.last_step = None
+            self._hall_edges, self._last_edge = 0.0, 0.0
         caps = Capability.LOCKSTEP if self.lockstep else Capability.NONE
         self._reply(MsgType.IDENTITY, frame, Identity(
             PROTOCOL_VERSION, self.state, caps, self.serial_number, self.rig_id,
@@ -369,19 +503,19 @@ class RigEmulator:
         if next_state(self.state, MsgType.COMMAND) is None:
             self._nack(frame, NackCode.BAD_STATE)
             return
-        if (command.v_ref_mv > 10_000 or command.direction not in (1, -1)
-                or any(d not in (-1, 0, 1) for d in command.direction_j)
-                or any(r > 100_000_000 for r in command.pulse_rate_mpps)):
-            self._enter_fault(FaultFlag.BAD_COMMAND, "refused command")
+        if command.problem() is not None:
+            self._enter_fault(FaultFlag.BAD_COMMAND, f"refused command: {command.problem()}")
             self._nack(frame, NackCode.BAD_VALUE)
             return
         self.state = RigState.RUNNING
         self.command = PlantCommand(command.v_ref, command.enable, command.direction,
                                     command.pulse_rates, command.direction_j)
-        if self.lockstep and command.step != self.last_step:
-            self.reading = self.plant.advance(self.command, command.dt)
-            self.plant_time += command.dt
+        self._check_stall()                # arms the stall check when the drive goes live
+        new_step = command.step != self.last_step
         self.last_step = command.step
+        if self.lockstep and new_step:
+            self._advance = _Advance(command.dt, frame)   # answered when the plant got there
+            return
         self._reply(MsgType.TELEMETRY, frame, self._telemetry())
 
     def _telemetry(self) -> bytes:
@@ -436,10 +570,24 @@ class RigEmulator:
             self.channel = None
 
     def _flush(self, now: float) -> None:
-        while self._outbox and self._outbox[0][0] <= now:
-            _, chunk = self._outbox.pop(0)
-            if self.channel is not None:
-                try:
-                    self.channel.write(chunk)
-                except OSError:
-                    pass
+        """Write the frames due by ``now`` without blocking: while the rest of a frame the port
+        took only in part waits, frames due are dropped (counted), never queued without bound."""
+        with self._lock:
+            while self._outbox and self._outbox[0][0] <= now:
+                _, chunk = self._outbox.pop(0)
+                if self.channel is None:
+                    continue
+                if self._tail:
+                    self._tail = self._tail[self._write(self._tail):]
+                if self._tail:
+                    self.tx_dropped += 1
+                    continue
+                self._tail = chunk[self._write(chunk):]
+            if self._tail and self.channel is not None:
+                self._tail = self._tail[self._write(self._tail):]
+
+    def _write(self, data: bytes) -> int:
+        try:
+            return self.channel.write(data)
+        except OSError:
+            return len(data)                 # port gone: nothing is waiting for these bytes

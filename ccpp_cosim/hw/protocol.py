@@ -18,10 +18,13 @@ import struct
 from dataclasses import dataclass
 from enum import IntEnum, IntFlag
 
+from ccpp_cosim.hw.limits import (DT_US, HALL_CENTI_RPM, PAYLOAD_BYTES, PULSE_RATE_MPPS, V_POT_MV,
+                                  V_REF_MV, WATCHDOG_MS)
+
 PROTOCOL_VERSION = 1
-MAX_FRAME = 250            # bytes of header + payload + crc, before COBS
 HEADER = struct.Struct("<BHH")
 CRC_BYTES = 2
+MAX_FRAME = HEADER.size + PAYLOAD_BYTES.max + CRC_BYTES  # 250 bytes before COBS
 
 # Quantisation of the physical values on the wire.
 V_REF_LSB = 1e-3           # V per count (u16)
@@ -29,8 +32,9 @@ PULSE_RATE_LSB = 1e-3      # pulse/s per count (u32)
 HALL_RPM_LSB = 1e-2        # rpm per count (i32)
 V_POT_LSB = 1e-3           # V per count (u16)
 TIME_LSB = 1e-6            # s per count (u32, wraps after 4295 s)
-V_REF_MAX = 10.0           # V
-PULSE_RATE_MAX = 100_000.0  # pulse/s
+V_REF_MAX = V_REF_MV.max * V_REF_LSB                   # V
+PULSE_RATE_MAX = PULSE_RATE_MPPS.max * PULSE_RATE_LSB  # pulse/s
+DT_MAX = DT_US.max * TIME_LSB                          # s
 
 
 class ProtocolError(ValueError):
@@ -163,6 +167,8 @@ def unpack_frame(raw: bytes) -> Frame:
     """Check the CRC of header + payload + crc and split it."""
     if len(raw) < HEADER.size + CRC_BYTES:
         raise ProtocolError(f"frame of {len(raw)} bytes is shorter than header and CRC")
+    if len(raw) > MAX_FRAME:
+        raise ProtocolError(f"frame of {len(raw)} bytes exceeds {MAX_FRAME}")
     body, (crc,) = raw[:-CRC_BYTES], struct.unpack(">H", raw[-CRC_BYTES:])
     if crc16(body) != crc:
         raise CrcError(f"CRC {crc:#06x} != computed {crc16(body):#06x}")
@@ -205,6 +211,10 @@ class Hello:
     @classmethod
     def unpack(cls, payload: bytes) -> Hello:
         return cls(*_unpack(_HELLO, payload, "HELLO"))
+
+    def problem(self) -> str | None:
+        """None if the rig may accept it, else what is out of range (the limits table)."""
+        return WATCHDOG_MS.problem(self.watchdog_ms)
 
 
 @dataclass(frozen=True)
@@ -274,11 +284,22 @@ class Command:
     def from_si(cls, v_ref: float, enable: bool, direction: int,
                 pulse_rates: tuple[float, float, float], directions: tuple[int, int, int],
                 step: int, dt: float) -> Command:
-        rates = tuple(_quantise(r, PULSE_RATE_LSB, 0, round(PULSE_RATE_MAX / PULSE_RATE_LSB),
+        rates = tuple(_quantise(r, PULSE_RATE_LSB, PULSE_RATE_MPPS.min, PULSE_RATE_MPPS.max,
                                 f"pulse_rate_{j + 1}") for j, r in enumerate(pulse_rates))
-        return cls(_quantise(v_ref, V_REF_LSB, 0, round(V_REF_MAX / V_REF_LSB), "v_ref"),
+        return cls(_quantise(v_ref, V_REF_LSB, V_REF_MV.min, V_REF_MV.max, "v_ref"),
                    bool(enable), int(direction), rates, tuple(int(d) for d in directions),
-                   step & 0xFFFFFFFF, _quantise(dt, TIME_LSB, 1, 0xFFFFFFFF, "dt"))
+                   step & 0xFFFFFFFF, _quantise(dt, TIME_LSB, DT_US.min, DT_US.max, "dt"))
+
+    def problem(self) -> str | None:
+        """None if the rig may apply it, else the first value out of range (limits table)."""
+        problems = [V_REF_MV.problem(self.v_ref_mv),
+                    None if self.direction in (1, -1) else f"direction = {self.direction} not +1/-1",
+                    *(PULSE_RATE_MPPS.problem(r, f"pulse_rate_mpps[{j}]")
+                      for j, r in enumerate(self.pulse_rate_mpps)),
+                    *(None if d in (-1, 0, 1) else f"direction_j[{j}] = {d} not +1/-1/0"
+                      for j, d in enumerate(self.direction_j)),
+                    DT_US.problem(self.dt_us)]
+        return next((p for p in problems if p), None)
 
     @property
     def v_ref(self) -> float:
@@ -336,6 +357,12 @@ class Telemetry:
     def unpack(cls, payload: bytes) -> Telemetry:
         state, faults, t, hall, p1, p2, p3 = _unpack(_TELEMETRY, payload, "TELEMETRY")
         return cls(state, faults, t, hall, (p1, p2, p3))
+
+    def problem(self) -> str | None:
+        """None if the sensor values are in the limits table's ranges, else the first one out."""
+        problems = [HALL_CENTI_RPM.problem(self.hall_centi_rpm),
+                    *(V_POT_MV.problem(v, f"v_pot_mv[{j}]") for j, v in enumerate(self.v_pot_mv))]
+        return next((p for p in problems if p), None)
 
 
 @dataclass(frozen=True)

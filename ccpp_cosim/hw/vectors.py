@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ccpp_cosim.hw.limits import DT_US, PULSE_RATE_MPPS, V_REF_MV, WATCHDOG_MS
 from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Command, Frame, Hello, Identity, MsgType,
                                     Nack, NackCode, Status, Telemetry, cobs_encode, encode_frame,
                                     pack_frame)
@@ -18,7 +19,7 @@ VECTORS_FILE = Path(__file__).with_name("test_vectors.json")
 
 
 def _messages() -> list[tuple[str, Frame, dict]]:
-    command = Command(7250, True, -1, (1_500_000, 0, 98_765_432), (1, 0, -1), 123_456, 10_000)
+    command = Command(7250, True, -1, (1_500_000, 0, 9_876_543), (1, 0, -1), 123_456, 10_000)
     telemetry = Telemetry(2, 0x0005, 4_000_000_123, -123_456, (0, 2500, 65535))
     identity = Identity(PROTOCOL_VERSION, 0, 0, 0x12345678, "ccpp-rig", "fw-1.0")
     return [
@@ -32,7 +33,7 @@ def _messages() -> list[tuple[str, Frame, dict]]:
          {"state": 1, "faults": 0, "time_us": 65_536}),
         ("command", Frame(MsgType.COMMAND, 0x0100, 0x00FF, command.pack()),
          {"v_ref_mv": 7250, "enable": 1, "direction": -1,
-          "pulse_rate_mpps": [1_500_000, 0, 98_765_432], "direction_j": [1, 0, -1],
+          "pulse_rate_mpps": [1_500_000, 0, 9_876_543], "direction_j": [1, 0, -1],
           "step": 123_456, "dt_us": 10_000}),
         ("telemetry", Frame(MsgType.TELEMETRY, 0xFFFF, 0x0100, telemetry.pack()),
          {"state": 2, "faults": 5, "time_us": 4_000_000_123, "hall_centi_rpm": -123_456,
@@ -45,6 +46,39 @@ def _messages() -> list[tuple[str, Frame, dict]]:
          {"request": int(MsgType.COMMAND), "code": int(NackCode.BAD_STATE), "state": 3,
           "faults": 1}),
     ]
+
+
+def _limit_cases() -> list[dict]:
+    """COMMAND and HELLO payloads at and just past each limit, with the verdict of the table."""
+    base = Command(5000, True, 1, (1000, 0, 0), (1, 0, 0), 7, 10_000)
+    commands = [("v_ref_mv max", base.__class__(V_REF_MV.max, *_rest(base, 1)), True),
+                ("v_ref_mv max+1", base.__class__(V_REF_MV.max + 1, *_rest(base, 1)), False)]
+    for j in range(3):
+        for rate, ok in ((PULSE_RATE_MPPS.max, True), (PULSE_RATE_MPPS.max + 1, False)):
+            rates = tuple(rate if k == j else 0 for k in range(3))
+            commands.append((f"pulse_rate_mpps[{j}] = {rate}",
+                             Command(5000, True, 1, rates, (1, 0, 0), 7, 10_000), ok))
+    for dt, ok in ((0, False), (DT_US.min, True), (DT_US.max, True), (DT_US.max + 1, False),
+                   (0xFFFFFFFF, False)):
+        commands.append((f"dt_us = {dt}", Command(5000, True, 1, (0, 0, 0), (0, 0, 0), 7, dt), ok))
+    for direction, ok in ((0, False), (2, False), (-1, True)):
+        commands.append((f"direction = {direction}",
+                         Command(5000, True, direction, (0, 0, 0), (0, 0, 0), 7, 10_000), ok))
+    commands.append(("direction_j[2] = 2", Command(5000, True, 1, (0, 0, 0), (0, 0, 2), 7, 10), False))
+    cases = [{"kind": "command", "name": name, "payload": c.pack().hex(), "valid": ok}
+             for name, c, ok in commands]
+    for ms in (0, WATCHDOG_MS.min - 1, WATCHDOG_MS.min, WATCHDOG_MS.max, WATCHDOG_MS.max + 1,
+               0xFFFF):
+        cases.append({"kind": "hello", "name": f"watchdog_ms = {ms}",
+                      "payload": Hello(PROTOCOL_VERSION, ms).pack().hex(),
+                      "valid": WATCHDOG_MS.min <= ms <= WATCHDOG_MS.max})
+    return cases
+
+
+def _rest(command: Command, skip: int) -> tuple:
+    fields = (command.v_ref_mv, command.enable, command.direction, command.pulse_rate_mpps,
+              command.direction_j, command.step, command.dt_us)
+    return fields[skip:]
 
 
 def vectors() -> dict:
@@ -61,6 +95,7 @@ def vectors() -> dict:
                     "payload": frame.payload.hex(), "fields": fields,
                     "frame": pack_frame(frame).hex(), "wire": encode_frame(frame).hex()}
                    for name, frame, fields in _messages()],
+        "limits": _limit_cases(),
     }
 
 

@@ -138,15 +138,31 @@ int rig_command_unpack(const uint8_t *p, size_t n, rig_command *c)
 
 int rig_command_valid(const rig_command *c)
 {
-    if (c->v_ref_mv > 10000 || (c->direction != 1 && c->direction != -1))
+    if (c->v_ref_mv > RIG_V_REF_MV_MAX || (c->direction != 1 && c->direction != -1))
+        return 0;
+    if (c->dt_us < RIG_DT_US_MIN || c->dt_us > RIG_DT_US_MAX)
         return 0;
     for (int j = 0; j < 3; ++j) {
-        if (c->pulse_rate_mpps[j] > 100000000UL)
+        if (c->pulse_rate_mpps[j] > RIG_PULSE_RATE_MPPS_MAX)
             return 0;
         if (c->direction_j[j] < -1 || c->direction_j[j] > 1)
             return 0;
     }
     return 1;
+}
+
+int rig_hello_unpack(const uint8_t *p, size_t n, uint8_t *version, uint16_t *watchdog_ms)
+{
+    if (n != RIG_HELLO_SIZE)
+        return -1;
+    *version = p[0];
+    *watchdog_ms = get_u16(p + 1);
+    return 0;
+}
+
+int rig_watchdog_valid(uint16_t watchdog_ms)
+{
+    return watchdog_ms >= RIG_WATCHDOG_MS_MIN && watchdog_ms <= RIG_WATCHDOG_MS_MAX;
 }
 
 size_t rig_telemetry_pack(const rig_telemetry *t, uint8_t *p)

@@ -7,12 +7,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "rig_limits.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
 #define RIG_PROTOCOL_VERSION 1
-#define RIG_MAX_FRAME 250                          /* header + payload + CRC, before COBS */
+#define RIG_MAX_FRAME (RIG_HEADER_SIZE + RIG_PAYLOAD_BYTES_MAX + 2) /* 250: before COBS */
 #define RIG_MAX_WIRE (RIG_MAX_FRAME + RIG_MAX_FRAME / 254 + 2)
 #define RIG_HEADER_SIZE 5
 
@@ -49,7 +51,7 @@ typedef struct {
 } rig_frame;
 
 typedef struct {
-    uint16_t v_ref_mv;          /* 1 mV per count, 0..10000 */
+    uint16_t v_ref_mv;          /* 1 mV per count (limits table) */
     uint8_t enable;
     int8_t direction;           /* +1 / -1 */
     uint32_t pulse_rate_mpps[3];/* 0.001 pulse/s per count */
@@ -81,7 +83,9 @@ size_t rig_frame_encode(uint8_t type, uint16_t seq, uint16_t ack, const uint8_t 
 int rig_frame_decode(const uint8_t *enc, size_t n, uint8_t *buf, size_t cap, rig_frame *f);
 
 int rig_command_unpack(const uint8_t *p, size_t n, rig_command *c);     /* 0 ok, -1 length */
-int rig_command_valid(const rig_command *c);                            /* 1 if in range */
+int rig_command_valid(const rig_command *c);       /* 1 if every value is in the limits table */
+int rig_hello_unpack(const uint8_t *p, size_t n, uint8_t *version, uint16_t *watchdog_ms);
+int rig_watchdog_valid(uint16_t watchdog_ms);      /* 1 if in the limits table's range */
 size_t rig_telemetry_pack(const rig_telemetry *t, uint8_t *p);
 size_t rig_status_pack(uint8_t state, uint16_t faults, uint32_t time_us, uint8_t *p);
 size_t rig_nack_pack(uint8_t request, uint8_t code, uint8_t state, uint16_t faults, uint8_t *p);

@@ -5,6 +5,7 @@
  *   telemetry PAYLOAD state faults time_us hall_centi_rpm p1 p2 p3
  *   status PAYLOAD state faults time_us | nack PAYLOAD request code state faults
  *   identity PAYLOAD state capabilities serial rig_id firmware
+ *   valid_command PAYLOAD 0|1 | valid_hello PAYLOAD 0|1   (the limits table's verdict)
  * ("-" is an empty hex string). Prints "ok N" and exits 0 when every line matches. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -131,6 +132,21 @@ int main(void)
             size_t n = unhex(h1, a);
             size_t m = rig_identity_pack((uint8_t)v[0], (uint8_t)v[1], (uint32_t)v[2], rig, fw, c);
             expect(same(c, m, a, n), line, "identity pack");
+        } else if (strcmp(kind, "valid_command") == 0) {
+            int verdict;
+            sscanf(text, "%*s %1199s %d", h1, &verdict);
+            size_t n = unhex(h1, a);
+            rig_command cmd;
+            expect(rig_command_unpack(a, n, &cmd) == 0 && rig_command_valid(&cmd) == verdict,
+                   line, "command limits");
+        } else if (strcmp(kind, "valid_hello") == 0) {
+            int verdict;
+            uint8_t version;
+            uint16_t ms;
+            sscanf(text, "%*s %1199s %d", h1, &verdict);
+            size_t n = unhex(h1, a);
+            expect(rig_hello_unpack(a, n, &version, &ms) == 0 && rig_watchdog_valid(ms) == verdict,
+                   line, "hello limits");
         } else {
             expect(0, line, "unknown line kind");
         }
