@@ -13,7 +13,8 @@ here with gcc; 100 000 steps), where the master's own costs show:
 3. a hand-written fmpy loop on raw ctypes calls that records nothing.
 Target: ours recording every step <= 1.1x the hand-written loop.
 
-Prints wall times and the ratios to the hand-written loops, best of --repeat interleaved runs.
+Prints wall times and the ratios to the hand-written loops in wall and in CPU time (all of the
+process's threads: the writer thread counts), best of --repeat interleaved runs.
 Usage: python bench/master_overhead.py [--stop-time 10] [--native-steps 100000] [--repeat 3]
 """
 
@@ -168,22 +169,32 @@ def ours_native(fmu: Path, steps: int, decimation: int, out: Path) -> tuple[floa
     return wall, float(rows[-1].split(",")[-1])
 
 
-def best_of(runs: dict, repeat: int) -> dict[str, tuple[float, float]]:
-    best: dict[str, tuple[float, float]] = {}
+def best_of(runs: dict, repeat: int) -> dict[str, tuple[float, float, float]]:
+    """(wall, CPU, last value) of each, the fastest wall and CPU of ``repeat`` interleaved runs:
+    CPU time (of every thread of the process) is the steadier figure on a shared machine."""
+    best: dict[str, tuple[float, float, float]] = {}
     for _ in range(repeat):  # interleaved, best of N: the machine is shared and noisy
         for name, run in runs.items():
+            cpu = time.process_time()
             measured = run()
-            if measured is not None and (name not in best or measured[0] < best[name][0]):
-                best[name] = measured
+            cpu = time.process_time() - cpu
+            if measured is None:
+                continue
+            wall, value = measured
+            if name in best:
+                wall, cpu = min(wall, best[name][0]), min(cpu, best[name][1])
+            best[name] = (wall, cpu, value)
     return best
 
 
-def report(title: str, best: dict[str, tuple[float, float]], reference: str, steps: int,
+def report(title: str, best: dict[str, tuple[float, float, float]], reference: str, steps: int,
            last: str) -> None:
     print(title)
-    for name, (wall, value) in best.items():
+    wall_0, cpu_0, _ = best[reference]
+    for name, (wall, cpu, value) in best.items():
         print(f"  {name:40s} {wall:7.3f} s  {wall / steps * 1e6:6.1f} us/step  "
-              f"ratio {wall / best[reference][0]:5.2f}x  ({last} at end {value:.6f})")
+              f"ratio {wall / wall_0:5.2f}x wall, {cpu / cpu_0:5.2f}x CPU  "
+              f"({last} at end {value:.6f})")
 
 
 def main() -> None:
