@@ -92,3 +92,52 @@ def test_open_bridge_below_bus_speed_shows_the_back_emfs_at_the_terminals() -> N
                                                                   abs=1e-12)
     assert max(abs(motor.e_a), abs(motor.e_b), abs(motor.e_c)) == pytest.approx(
         0.5 * DEFAULTS.ke * motor.omega_m, rel=1e-9)           # flat top E = ke ω / 2
+
+
+def test_average_mode_current_loop_is_first_order_at_the_design_crossover() -> None:
+    """The PI's zero cancels the winding's pole (Kp = 2π f_c · 2L / V_bus, Ki = Kp R / L), so on
+    a locked rotor in torque mode, below the duty limits, the closed loop is first order:
+    i(t) = i_ref (1 − exp(−2π f_c t))."""
+    v_ref = 0.2                                          # i_ref = 0.5 A: duty stays below 1
+    motor = BldcMotor(mode=1, amp_mode=1, v_ref=v_ref, lock_rotor=True, dt_average=1e-6,
+                      theta_m_0=math.radians(60.0) / 6)     # θe = 60°: phases a+ b− conduct
+    motor.initialize(0.0)
+    i_ref = DEFAULTS.k_ref * v_ref
+    omega_c = 2.0 * math.pi * DEFAULTS.f_current
+    t, dt = 0.0, 1e-4
+    for _ in range(8):
+        motor.step(t, dt)
+        t += dt
+        assert abs(motor.i_a) == pytest.approx(i_ref * (1.0 - math.exp(-omega_c * t)), abs=1e-8 * i_ref)
+
+
+@pytest.mark.parametrize("mode", [0, 1, 2])
+def test_back_emf_outputs_are_the_120_degree_trapezoids(mode: int) -> None:
+    """At every angle one phase is on its positive flat top +ke ω/2, one on the negative, and the
+    third between them (120° flat tops, 120° apart)."""
+    motor = BldcMotor(mode=mode, v_ref=4.0)
+    motor.initialize(0.0)
+    t = 0.0
+    for _ in range(60):
+        motor.step(t, 7e-4)
+        t += 7e-4
+        if t < 0.02:
+            continue
+        top = 0.5 * DEFAULTS.ke * motor.omega_m
+        e = sorted((motor.e_a, motor.e_b, motor.e_c))
+        assert (e[0], e[2]) == pytest.approx((-top, top), rel=1e-9)
+        assert -top <= e[1] <= top
+
+
+def test_one_long_switching_step_equals_many_short_ones() -> None:
+    """A 0.5 s communication step (12 500 substeps) is a step like any other: the same state as
+    500 steps of 1 ms, to the integration error, and no runaway alarm."""
+    def speed_after(steps: int) -> float:
+        motor = BldcMotor(mode=0, v_ref=5.0, T_load=0.5)
+        motor.initialize(0.0)
+        dt = 0.5 / steps
+        for k in range(steps):
+            motor.step(k * dt, dt)
+        return motor.omega_m
+
+    assert speed_after(1) == pytest.approx(speed_after(500), rel=1e-4)
