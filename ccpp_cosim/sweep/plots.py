@@ -1,6 +1,8 @@
-"""PNG plots of a sweep table: heat maps over two swept parameters, scatter for sampled ones.
+"""PNG plots of a sweep table: heat maps over two swept parameters, scatter for sampled ones,
+lines per value of one axis (``[plots] lines_by``), the open-water chart of an open-water test.
 
-Failed runs (status ≠ ok) are left out; a heat-map cell with no successful run is blank.
+Failed runs (status ≠ ok) are left out; a heat-map cell with no successful run is blank. Axes and
+colour bars carry the units of the swept variables and of the figures.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ def _ok(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return {name: values[keep] for name, values in columns.items()}
 
 
-def _save(fig: plt.Figure, png: Path) -> Path:
+def save_figure(fig: plt.Figure, png: Path) -> Path:
+    """Lay out, write ``png`` (its folder made) and close ``fig``."""
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -56,6 +59,31 @@ def _label(figure: str, units: dict[str, str] | None) -> str:
     return f"{figure} [{unit}]" if unit else figure
 
 
+def parameter_units(spec: SweepSpec) -> dict[str, str]:
+    """The unit of every swept name (``component.variable`` or an event's
+    ``component.variable@time``; ``system.step`` and ``system.stop_time`` in s), read from the
+    components' variables (in process: nothing is built); names not found are left out."""
+    from ccpp_cosim.master.runner import Simulation
+
+    units: dict[str, str] = {}
+    try:
+        simulation = Simulation(spec.system, mode="in-process")
+    except Exception:  # noqa: BLE001 — a plot without units rather than no plot
+        return units
+    try:
+        for name in spec.parameters:
+            owner, _, variable = name.split("@", 1)[0].partition(".")
+            if owner == "system":
+                units[name] = "s"
+            elif owner in simulation.components:
+                var = simulation.components[owner].variables.get(variable)
+                if var is not None and var.unit:
+                    units[name] = var.unit
+    finally:
+        simulation.close()
+    return units
+
+
 def plot_heat_map(table: Path | dict[str, np.ndarray], x: str, y: str, figure: str, png: Path,
                   title: str = "", units: dict[str, str] | None = None) -> Path:
     """A heat map of ``figure`` over the swept parameters ``x`` and ``y``; cells whose runs all
@@ -67,8 +95,8 @@ def plot_heat_map(table: Path | dict[str, np.ndarray], x: str, y: str, figure: s
                      extent=(-0.5, len(xs) - 0.5, -0.5, len(ys) - 0.5))
     ax.set_xticks(range(len(xs)), [f"{v:.4g}" for v in xs], rotation=45 if len(xs) > 6 else 0)
     ax.set_yticks(range(len(ys)), [f"{v:.4g}" for v in ys])
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(_label(x, units))
+    ax.set_ylabel(_label(y, units))
     fig.colorbar(mesh, ax=ax, label=_label(figure, units))
     if len(xs) * len(ys) <= 100:
         finite = grid[np.isfinite(grid)]
@@ -81,7 +109,7 @@ def plot_heat_map(table: Path | dict[str, np.ndarray], x: str, y: str, figure: s
                 else:
                     ax.text(j, i, "—", ha="center", va="center", fontsize=9, color="grey")
     ax.set_title(title or f"{figure} over {x} and {y}")
-    return _save(fig, png)
+    return save_figure(fig, png)
 
 
 def plot_scatter(table: Path | dict[str, np.ndarray], parameters: Sequence[str],
@@ -97,11 +125,11 @@ def plot_scatter(table: Path | dict[str, np.ndarray], parameters: Sequence[str],
             ax.scatter(columns[parameter], columns[figure], s=10, alpha=0.7)
             ax.grid(True, alpha=0.3)
             if i == len(figures) - 1:
-                ax.set_xlabel(parameter)
+                ax.set_xlabel(_label(parameter, units))
             if j == 0:
                 ax.set_ylabel(_label(figure, units))
     fig.suptitle(title or f"{len(columns['run_id'])} runs")
-    return _save(fig, png)
+    return save_figure(fig, png)
 
 
 def plot_lines(table: Path | dict[str, np.ndarray], x: str, figures: Sequence[str], png: Path,
@@ -115,21 +143,68 @@ def plot_lines(table: Path | dict[str, np.ndarray], x: str, figures: Sequence[st
         ax.plot(columns[x][order], columns[figure][order], "o-")
         ax.set_ylabel(_label(figure, units))
         ax.grid(True, alpha=0.3)
-    axes[-1, 0].set_xlabel(x)
+    axes[-1, 0].set_xlabel(_label(x, units))
     fig.suptitle(title or f"figures over {x}")
-    return _save(fig, png)
+    return save_figure(fig, png)
+
+
+def _reference_points(reference: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, by, value) arrays of a ``[plots] reference`` (its ``module:function`` called)."""
+    import importlib
+
+    module, _, function = reference["table"].partition(":")
+    x, by, value = getattr(importlib.import_module(module), function)()
+    return (np.asarray(x, dtype=float), np.asarray(by, dtype=float),
+            np.asarray(value, dtype=float))
+
+
+def plot_families(table: Path | dict[str, np.ndarray], x: str, by: str, figures: Sequence[str],
+                  png: Path, title: str = "", units: dict[str, str] | None = None,
+                  reference: dict | None = None) -> Path:
+    """Each figure against ``x``, one line per value of ``by`` (averaged over other axes);
+    ``reference`` ({table, figure, label}): its points drawn as markers in the colours of the
+    lines with the same ``by`` value."""
+    columns = read_table(table) if isinstance(table, Path) else table
+    points = _reference_points(reference) if reference else None
+    fig, axes = plt.subplots(len(figures), 1, squeeze=False, sharex=True,
+                             figsize=(7.2, 1.6 + 2.6 * len(figures)))
+    xs, values, _ = heat_map_grid(columns, x, by, figures[0])
+    colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.9, max(len(values), 1)))
+    for ax, figure in zip(axes[:, 0], figures):
+        xs, values, grid = heat_map_grid(columns, x, by, figure)
+        for colour, value, row in zip(colours, values, grid):
+            ax.plot(xs, row, "-", color=colour,
+                    label=f"{_label(by, None)} = {value:g} {(units or {}).get(by, '')}".rstrip())
+            if points is not None and reference.get("figure") == figure:
+                mine = np.isclose(points[1], value)
+                ax.plot(points[0][mine], points[2][mine], "o", color=colour, ms=5, mfc="none")
+        if points is not None and reference.get("figure") == figure:
+            ax.plot([], [], "o", color="grey", mfc="none",
+                    label=reference.get("label", "reference"))
+        ax.set_ylabel(_label(figure, units))
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    axes[-1, 0].set_xlabel(_label(x, units))
+    fig.suptitle(title or f"figures over {x}, one line per {by}")
+    return save_figure(fig, png)
 
 
 def plot_sweep(spec: SweepSpec, table: Path, out_dir: Path,
                units: dict[str, str] | None = None) -> list[Path]:
     """The plots that fit the sweep (its own runs only, not those of other sweeps that share the
     table): heat maps (two or more numeric grid axes of more than one
-    value: the first two), lines (one axis), scatter (sampled parameters or explicit cases).
-    ``units``: the figures' units (default: from ``sweep.json`` beside the table)."""
+    value: the first two), lines (one axis), scatter (sampled parameters or explicit cases);
+    with ``[plots] lines_by`` each figure's lines per value of that axis; for an open-water test
+    its chart and table (:mod:`ccpp_cosim.sweep.open_water_chart`).
+    ``units``: the figures' units (default: from ``sweep.json`` beside the table); the swept
+    variables' units are read from the components."""
+    from ccpp_cosim.sweep.open_water_chart import write_chart
+
     if units is None:
         manifest = Path(table).parent / "sweep.json"
         units = (json.loads(manifest.read_text(encoding="utf-8")).get("figure_units", {})
                  if manifest.is_file() else {})
+    units = {**parameter_units(spec), **units}
     columns = read_table(table)
     current = np.isin(columns["run_id"], [case.run_id for case in spec.runs()])
     columns = {name: values[current] for name, values in columns.items()}  # not older sweeps'
@@ -143,12 +218,20 @@ def plot_sweep(spec: SweepSpec, table: Path, out_dir: Path,
         return [plot_scatter(columns, numeric, figures, out_dir / f"{spec.name}-scatter.png",
                              f"{spec.name}: {int((columns['status'] == 'ok').sum())} runs",
                              units)]
+    written = write_chart(spec, columns, out_dir, units)
     if len(axes) >= 2:
         rest = f" (mean over {', '.join(axes[2:])})" if len(axes) > 2 else ""
-        return [plot_heat_map(columns, axes[0], axes[1], figure,
-                              out_dir / f"{spec.name}-{figure}.png",
-                              f"{spec.name}: {figure}{rest}", units) for figure in figures]
+        written += [plot_heat_map(columns, axes[0], axes[1], figure,
+                                  out_dir / f"{spec.name}-{figure}.png",
+                                  f"{spec.name}: {figure}{rest}", units) for figure in figures]
+        by = spec.plots.get("lines_by")
+        if by in axes:
+            x = next(a for a in axes if a != by)
+            written.append(plot_families(columns, x, by, figures,
+                                         out_dir / f"{spec.name}-lines.png", spec.name, units,
+                                         spec.plots.get("reference")))
+        return written
     if axes:
-        return [plot_lines(columns, axes[0], figures, out_dir / f"{spec.name}-lines.png",
-                           spec.name, units)]
-    return []
+        return written + [plot_lines(columns, axes[0], figures,
+                                     out_dir / f"{spec.name}-lines.png", spec.name, units)]
+    return written

@@ -35,7 +35,7 @@ import itertools
 import json
 import math
 import tomllib
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -113,6 +113,10 @@ class SweepSpec:
     figures: tuple[Figure, ...] = ()
     description: str = ""
     path: Path | None = None
+    #: The file's [plots] table: ``lines_by`` (an axis: lines of each figure against the other
+    #: axis, one per value of it), ``reference`` ({table = "module:function", figure, label}:
+    #: published points drawn with them; the function returns (x, by, value) arrays).
+    plots: dict[str, Any] = field(default_factory=dict)
 
     @property
     def parameters(self) -> list[str]:
@@ -307,7 +311,8 @@ def _parameter(name: str, raw: Any, system: SystemSpec, path: Path | None
 
 _SWEEP_KEYS = {"name", "description", "system", "scenario", "mode", "method", "samples", "seed",
                "stop_time", "step"}
-_TOP_KEYS = {"sweep", "parameters", "cases", "figures"}
+_TOP_KEYS = {"sweep", "parameters", "cases", "figures", "plots"}
+_PLOT_KEYS = {"lines_by", "reference"}
 
 
 def _system_path(reference: str, path: Path | None) -> Path:
@@ -418,11 +423,39 @@ def parse_sweep(data: dict[str, Any], path: Path | None = None,
     if clash:
         raise SweepFileError(path, f"figures.{sorted(clash)[0]}", "is also a swept parameter")
 
+    plots = _plots(data.get("plots", {}), axes, figures, path)
     return SweepSpec(
-        name=str(head.get("name", path.stem if path else "sweep")),
+        name=str(head.get("name", path.stem if path else "sweep")), plots=plots,
         description=str(head.get("description", "")),
         system=system, mode=mode, method=method, samples=samples if sampled else 0, seed=seed,
         axes=axes, sampled=sampled, cases=tuple(cases), figures=tuple(figures), path=path)
+
+
+def _plots(raw: Any, axes: tuple[Axis, ...], figures: list[Figure], path: Path | None
+           ) -> dict[str, Any]:
+    """The [plots] table, checked: ``lines_by`` one of two or more axes, ``reference`` a table
+    naming a ``module:function`` and one of the figures."""
+    if not isinstance(raw, dict):
+        raise SweepFileError(path, "plots", "must be a table")
+    unknown = set(raw) - _PLOT_KEYS
+    if unknown:
+        raise SweepFileError(path, f"plots.{sorted(unknown)[0]}",
+                             f"unknown key (known: {', '.join(sorted(_PLOT_KEYS))})")
+    names = [a.name for a in axes if len(a.values) > 1]
+    if "lines_by" in raw and (raw["lines_by"] not in names or len(names) < 2):
+        raise SweepFileError(path, "plots.lines_by", f"{raw['lines_by']!r} must be one of two or "
+                             f"more swept axes (axes: {', '.join(names) or 'none'})")
+    reference = raw.get("reference")
+    if reference is not None:
+        if "lines_by" not in raw:
+            raise SweepFileError(path, "plots.reference", "needs plots.lines_by")
+        if not (isinstance(reference, dict) and isinstance(reference.get("table"), str)
+                and reference["table"].count(":") == 1
+                and reference.get("figure") in {f.name for f in figures}
+                and set(reference) <= {"table", "figure", "label"}):
+            raise SweepFileError(path, "plots.reference", f"{reference!r} must be "
+                                 "{table = \"module:function\", figure = NAME, label = TEXT}")
+    return dict(raw)
 
 
 def load_sweep(path: Path | str) -> SweepSpec:
