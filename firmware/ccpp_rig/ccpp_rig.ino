@@ -1,15 +1,17 @@
 // CCPP test rig firmware: the rig side of protocol version 1 (ccpp_cosim/hw/PROTOCOL.md).
 //
-// Board: Arduino Mega 2560 (ATmega2560, 16 MHz, 5 V). Not run in this repository; the rig emulator
-// (ccpp_cosim/hw/emulator.py) implements the same protocol, and rig_protocol.c is tested on the
-// host against ccpp_cosim/hw/test_vectors.json.
+// Board: Arduino Mega 2560 (ATmega2560, 16 MHz, 5 V). Compiled for it in CI (arduino-mk, see
+// firmware/README.md) and for the host against a stub of the Arduino API whose pins are driven by
+// the plant model (firmware/host/, RIG_HOST_BUILD): that build serves the protocol on a pty and is
+// tested against the rig emulator (ccpp_cosim/hw/emulator.py). Limits: rig_limits.h, generated
+// from ccpp_cosim/hw/limits.json.
 //
 // Electronics (pins below):
 // - BLDC servo amplifier: enable (digital, active high), direction (digital), reference 0-10 V from
 //   a 31 kHz PWM pin through a 2nd-order RC filter and a x2 op-amp stage (0-5 V -> 0-10 V).
 // - Three stepper drivers, STEP/DIR; steps come from a 20 kHz timer interrupt (phase accumulator),
 //   so the highest rate is 10 000 pulse/s (one pulse per two ticks).
-// - Three linear potentiometers on A0-A2 (10-bit ADC, 5 V reference).
+// - Three linear potentiometers (0-10 V) on A0-A2 through 2:1 dividers (10-bit ADC, 5 V reference).
 // - Three Hall sensors on interrupt pins 2, 3, 18; the speed is 60 / (edge period x edges per rev).
 // - Safety: software watchdog (host silence -> safe outputs, FAULT) and the AVR hardware watchdog
 //   (a hung loop resets the MCU; setup() starts with safe outputs, state IDLE).
@@ -17,6 +19,25 @@
 #include <avr/wdt.h>
 #include <avr/interrupt.h>
 #include "rig_protocol.h"
+
+#ifndef RIG_WATCHDOG_MILLIS
+#define RIG_WATCHDOG_MILLIS millis   // the host build's lockstep keeps it on the wall clock
+#endif
+
+#ifdef RIG_HOST_BUILD
+#define RIG_CAPABILITIES (host_lockstep_enabled() ? 1 : 0)
+#define RIG_FIRMWARE_NAME "fw-1.1-host"
+#define RIG_HOST_HELLO() host_hello()
+#define RIG_HOST_COMMAND(c) host_lockstep(c)
+#define RIG_HOST_WIRE() host_wire(PIN_DRIVE_ENABLE, PIN_DRIVE_DIR, PIN_V_REF_PWM, PIN_STEP, \
+                                  PIN_DIR, PIN_POT, PIN_HALL)
+#else
+#define RIG_CAPABILITIES 0                   // a real rig: no lockstep
+#define RIG_FIRMWARE_NAME "fw-1.1"
+#define RIG_HOST_HELLO()
+#define RIG_HOST_COMMAND(c)
+#define RIG_HOST_WIRE()
+#endif
 
 // ---------------------------------------------------------------- pins and constants
 const uint8_t PIN_DRIVE_ENABLE = 22;
@@ -30,10 +51,9 @@ const uint8_t PIN_ESTOP = 24;                // active low, pulled up
 
 const uint32_t SERIAL_BAUD = 115200;         // 1000000 also works on the Mega's 16U2
 const uint8_t MOTOR_POLES = 12;              // paper Table 2 (6 pole pairs)
-const uint16_t HALL_EDGES_PER_REV = 3 * MOTOR_POLES;   // 3 sensors x 2 edges x poles/2
-const uint32_t HALL_STALL_US = 200000UL;     // enabled, reference > 0.5 V, no edge: HALL_STALL
-const uint32_t STEP_TICK_HZ = 20000UL;
-const uint32_t MAX_PULSE_MPPS = 10000000UL;  // 10 000 pulse/s
+const uint16_t HALL_EDGES_PER_REV = RIG_HALL_EDGES_PER_REV;  // 3 sensors x 2 edges x poles/2
+const uint32_t HALL_ZERO_US = 200000UL;      // no edge for this long: the speed reads 0
+const uint32_t STEP_TICK_HZ = 20000UL;       // one pulse per two ticks: RIG_PULSE_RATE_MPPS_MAX
 const uint32_t SERIAL_NUMBER = 1;
 
 // ---------------------------------------------------------------- state
@@ -46,6 +66,9 @@ static uint16_t last_host_seq = 0;
 static bool host_seq_known = false;
 static rig_rx rx;
 static rig_command applied;                  // what the outputs are doing now
+static bool stall_armed = false;             // drive enabled with a reference above the threshold
+static uint32_t stall_armed_ms = 0;
+static uint32_t stall_edges_seen = 0;        // Hall edge count when the check was armed
 
 // Step generation, shared with the timer ISR.
 static volatile uint32_t step_increment[3];  // phase increment per tick, 2^32 = one pulse
@@ -54,7 +77,9 @@ static volatile uint8_t step_high[3];
 
 // Hall timing, shared with the pin ISRs.
 static volatile uint32_t hall_last_edge_us = 0;
+static volatile uint32_t hall_last_edge_ms = 0;
 static volatile uint32_t hall_period_us = 0;
+static volatile uint32_t hall_edges = 0;
 
 // ---------------------------------------------------------------- outputs
 static void write_v_ref(uint16_t mv)
@@ -94,6 +119,7 @@ static void make_safe(void)
     applied.v_ref_mv = 0;
     for (uint8_t j = 0; j < 3; ++j)
         applied.pulse_rate_mpps[j] = 0;
+    stall_armed = false;
 }
 
 static void enter_fault(uint16_t flag)
@@ -126,6 +152,8 @@ static void hall_edge(void)
     uint32_t now = micros();
     hall_period_us = now - hall_last_edge_us;
     hall_last_edge_us = now;
+    hall_last_edge_ms = millis();
+    ++hall_edges;
 }
 
 // ---------------------------------------------------------------- sensors
@@ -135,7 +163,7 @@ static int32_t hall_centi_rpm(void)
     uint32_t period = hall_period_us, last = hall_last_edge_us;
     interrupts();
     uint32_t since = micros() - last;
-    if (period == 0 || since > HALL_STALL_US)
+    if (period == 0 || since > HALL_ZERO_US)
         return 0;
     if (since > period)
         period = since;                          // slowing down: the open interval bounds it
@@ -146,22 +174,43 @@ static int32_t hall_centi_rpm(void)
 
 static uint16_t pot_mv(uint8_t j)
 {
-    return (uint16_t)(((uint32_t)analogRead(PIN_POT[j]) * 5000UL + 511UL) / 1023UL);
+    // 0-1023 counts of 0-5 V behind a 2:1 divider: 0-10 V
+    return (uint16_t)(((uint32_t)analogRead(PIN_POT[j]) * 10000UL + 511UL) / 1023UL);
+}
+
+// Armed from the moment the drive is enabled with a reference above the threshold (not from the
+// last edge, which may be long ago): the first edge is due within the grace time, each next one
+// within the edge time (PROTOCOL.md, stall interlock).
+static void check_stall(void)
+{
+    bool live = rig_state == RIG_RUNNING && applied.enable && applied.v_ref_mv > RIG_STALL_V_REF_MV;
+    if (!live) {
+        stall_armed = false;
+        return;
+    }
+    uint32_t now = millis();
+    noInterrupts();
+    uint32_t edges = hall_edges, last_edge = hall_last_edge_ms;
+    interrupts();
+    if (!stall_armed) {
+        stall_armed = true;
+        stall_armed_ms = now;
+        stall_edges_seen = edges;
+        return;
+    }
+    bool stalled = now - stall_armed_ms > RIG_STALL_GRACE_MS
+                   && (edges == stall_edges_seen || now - last_edge > RIG_STALL_EDGE_MS);
+    if (stalled)
+        enter_fault(RIG_F_HALL_STALL);
 }
 
 static void check_interlocks(void)
 {
     if (digitalRead(PIN_ESTOP) == LOW && rig_state != RIG_FAULT)
         enter_fault(RIG_F_ESTOP);
-    if (rig_state == RIG_RUNNING && applied.enable && applied.v_ref_mv > 500) {
-        noInterrupts();
-        uint32_t last = hall_last_edge_us;
-        interrupts();
-        if (micros() - last > 4 * HALL_STALL_US)
-            enter_fault(RIG_F_HALL_STALL);
-    }
+    check_stall();
     if ((rig_state == RIG_ARMED || rig_state == RIG_RUNNING)
-        && millis() - last_rx_ms > watchdog_ms)
+        && RIG_WATCHDOG_MILLIS() - last_rx_ms > watchdog_ms)
         enter_fault(RIG_F_WATCHDOG);
 }
 
@@ -198,22 +247,54 @@ static void send_telemetry(const rig_frame *f)
     send_frame(RIG_TELEMETRY, f->seq, p, rig_telemetry_pack(&t, p));
 }
 
+// ---------------------------------------------------------------- host build, lockstep
+#ifdef RIG_HOST_BUILD
+// The host build in lockstep (firmware/host/): a COMMAND of a new step advances the plant by its
+// dt in slices, the interlocks checked after each slice as the main loop would.
+static bool host_step_known = false;
+static uint32_t host_last_step = 0;
+
+static void host_lockstep(const rig_command *c)
+{
+    if (!host_lockstep_enabled() || (host_step_known && c->step == host_last_step))
+        return;
+    host_step_known = true;
+    host_last_step = c->step;
+    uint32_t done = 0;
+    while (done < c->dt_us && rig_state == RIG_RUNNING) {
+        uint32_t slice = c->dt_us - done < HOST_SLICE_US ? c->dt_us - done : HOST_SLICE_US;
+        host_run_plant(slice);
+        done += slice;
+        check_interlocks();
+    }
+}
+
+static void host_hello(void)
+{
+    host_step_known = false;
+    host_reset_plant();
+}
+#endif
+
 // ---------------------------------------------------------------- requests
 static void handle(const rig_frame *f)
 {
     switch (f->type) {
     case RIG_HELLO: {
-        if (f->payload_len != RIG_HELLO_SIZE) { send_nack(f, RIG_BAD_LENGTH); return; }
-        if (f->payload[0] != RIG_PROTOCOL_VERSION) { send_nack(f, RIG_BAD_VERSION); return; }
-        uint16_t ms = (uint16_t)(f->payload[1] | (f->payload[2] << 8));
-        if (ms > 0)
-            watchdog_ms = ms;
+        uint8_t version;
+        uint16_t ms;
+        if (rig_hello_unpack(f->payload, f->payload_len, &version, &ms) != 0) { send_nack(f, RIG_BAD_LENGTH); return; }
+        if (version != RIG_PROTOCOL_VERSION) { send_nack(f, RIG_BAD_VERSION); return; }
+        if (!rig_watchdog_valid(ms)) { send_nack(f, RIG_BAD_VALUE); return; }
+        watchdog_ms = ms;
         make_safe();
+        RIG_HOST_HELLO();
         if (rig_state != RIG_FAULT)
             rig_state = RIG_IDLE;
         uint8_t p[9 + 64 + 64];
         send_frame(RIG_IDENTITY, f->seq, p,
-                   rig_identity_pack(rig_state, 0, SERIAL_NUMBER, "ccpp-rig", "fw-1.0", p));
+                   rig_identity_pack(rig_state, RIG_CAPABILITIES, SERIAL_NUMBER, "ccpp-rig",
+                                     RIG_FIRMWARE_NAME, p));
         return;
     }
     case RIG_ARM:
@@ -241,16 +322,15 @@ static void handle(const rig_frame *f)
         rig_command c;
         if (rig_command_unpack(f->payload, f->payload_len, &c) != 0) { send_nack(f, RIG_BAD_LENGTH); return; }
         if (rig_state != RIG_ARMED && rig_state != RIG_RUNNING) { send_nack(f, RIG_BAD_STATE); return; }
-        bool in_range = rig_command_valid(&c);
-        for (uint8_t j = 0; j < 3; ++j)
-            in_range = in_range && c.pulse_rate_mpps[j] <= MAX_PULSE_MPPS;
-        if (!in_range) {
+        if (!rig_command_valid(&c)) {
             enter_fault(RIG_F_BAD_COMMAND);
             send_nack(f, RIG_BAD_VALUE);
             return;
         }
         apply_outputs(&c);                       // absolute values: a retried step is harmless
         rig_state = RIG_RUNNING;
+        check_stall();                           // arms the stall check as the drive goes live
+        RIG_HOST_COMMAND(&c);                    // host build in lockstep: the plant's dt
         send_telemetry(f);
         return;
     }
@@ -269,7 +349,7 @@ static void receive(void)
         rig_frame f;
         if (rig_frame_decode(rx.buf, (size_t)len, buf, sizeof buf, &f) != 0)
             continue;                            // corrupt: resync at the next delimiter
-        last_rx_ms = millis();
+        last_rx_ms = RIG_WATCHDOG_MILLIS();
         if (f.type == RIG_HELLO)
             host_seq_known = false;              // a new session
         if (host_seq_known) {
@@ -287,6 +367,7 @@ static void receive(void)
 void setup()
 {
     wdt_disable();
+    RIG_HOST_WIRE();
     pinMode(PIN_DRIVE_ENABLE, OUTPUT);
     digitalWrite(PIN_DRIVE_ENABLE, LOW);         // safe before anything else
     pinMode(PIN_DRIVE_DIR, OUTPUT);
@@ -309,7 +390,7 @@ void setup()
     interrupts();
     rig_rx_reset(&rx);
     Serial.begin(SERIAL_BAUD);
-    last_rx_ms = millis();
+    last_rx_ms = RIG_WATCHDOG_MILLIS();
     wdt_enable(WDTO_120MS);                      // hardware watchdog: a hung loop resets to safe
 }
 

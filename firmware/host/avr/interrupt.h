@@ -1,0 +1,1 @@
+// Host build: ISR() and the interrupt switches are in Arduino.h.
