@@ -80,13 +80,19 @@ MISTAKES: tuple[Mistake, ...] = (
             ("tests/test_*bldc*.py",)),
     Mistake("Jacobi reads each component's new outputs before the next one takes its inputs",
             "ccpp_cosim/master/runner.py",
-            "            for component, _ in active:\n"
+            "            for component, _, converts in active:\n"
+            "                if converts:\n"
+            "                    self._convert_inputs(component.name)\n"
             "                component.write_inputs(buses, time)\n"
-            "            for component, dt in active:\n"
-            "                component.do_step(time, dt)\n",
-            "            for component, dt in active:\n"
+            "            for component, dt, _ in active:\n"
+            "                if (ended := component.do_step(time, dt)) is not None:\n"
+            "                    self._note_end(ended)\n",
+            "            for component, dt, converts in active:\n"
+            "                if converts:\n"
+            "                    self._convert_inputs(component.name)\n"
             "                component.write_inputs(buses, time)\n"
-            "                component.do_step(time, dt)\n"
+            "                if (ended := component.do_step(time, dt)) is not None:\n"
+            "                    self._note_end(ended)\n"
             "                component.read_outputs(buses, time + dt)\n",
             ("tests/test_*master*.py",)),
     Mistake("CRC-16 with polynomial 0x8005 instead of CCITT's 0x1021 (same init, same width)",

@@ -247,6 +247,13 @@ def run_package(name: str, package: Package, args: argparse.Namespace, out: Path
         if not session.exists() or not meta_path.exists():
             raise MutationRunError(f"no earlier session of {name} in {out}")
         meta = json.loads(meta_path.read_text())
+        source = meta.get("source", "working tree")
+        if source != "working tree":
+            # the session's own source; survivors are checked against the working tree's pins
+            say(f"[{name}] copying the session's {source}"
+                + (" with the working tree's tests/test_pins_*.py" if args.survivors else ""))
+            copy_repository(root, source, pins_from_working_tree=args.survivors)
+            command = test_command(package, root)
         now = source_hash(root, list(module_selection(package, root)))
         if meta["source_hash"] != now:
             raise MutationRunError(f"the source of {name} changed since its session was made; run it afresh")

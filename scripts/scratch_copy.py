@@ -23,23 +23,33 @@ def describe(commit: str | None) -> str:
     return f"commit {found.stdout.strip()}"
 
 
-def copy_repository(destination: Path, commit: str | None = None) -> None:
-    """A fresh copy of the working tree (tracked and untracked-but-not-ignored files), or of a
-    commit's tree: the copy is what gets mutated, never the working tree."""
-    if destination.exists():
-        shutil.rmtree(destination)
-    destination.mkdir(parents=True)
-    if commit is not None:
-        archive = subprocess.run(["git", "archive", "--format=tar", commit], cwd=REPO,
-                                 capture_output=True)
-        if archive.returncode != 0:
-            raise ValueError(f"no commit {commit!r}: {archive.stderr.decode().strip()}")
-        with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
-            tar.extractall(destination, filter="data")
-        return
-    listing = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-                             cwd=REPO, capture_output=True, check=True).stdout.decode()
+def _copy_working_files(destination: Path, pattern: str = ".") -> None:
+    """The working tree's tracked and untracked-but-not-ignored files matching ``pattern``."""
+    listing = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard",
+                              "--", pattern], cwd=REPO, capture_output=True, check=True).stdout.decode()
     for name in filter(None, listing.split("\0")):
         if (REPO / name).is_file():
             (destination / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(REPO / name, destination / name)
+
+
+def copy_repository(destination: Path, commit: str | None = None,
+                    pins_from_working_tree: bool = False) -> None:
+    """A fresh copy of the working tree, or of a commit's tree (``commit``), optionally with the
+    working tree's pins ``tests/test_pins_*.py`` over the commit's (the tests a survivor review
+    adds; the rest of the suite may need newer code than the commit's). The copy is what gets
+    changed, never the working tree."""
+    if destination.exists():
+        shutil.rmtree(destination)
+    destination.mkdir(parents=True)
+    if commit is None:
+        _copy_working_files(destination)
+        return
+    archive = subprocess.run(["git", "archive", "--format=tar", commit.removeprefix("commit ")],
+                             cwd=REPO, capture_output=True)
+    if archive.returncode != 0:
+        raise ValueError(f"no commit {commit!r}: {archive.stderr.decode().strip()}")
+    with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
+        tar.extractall(destination, filter="data")
+    if pins_from_working_tree:
+        _copy_working_files(destination, "tests/test_pins_*.py")
