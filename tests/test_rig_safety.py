@@ -119,7 +119,7 @@ def test_safe_takes_effect_within_a_watchdog_period_while_the_plant_computes() -
     with rig(SlowPlant(wall_per_plant_s=10.0)) as emulator, Link(emulator.device) as link:
         running(link)   # step 1: 10 ms of plant, 0.1 s of computing
         link.send(MsgType.COMMAND, command(2, dt_us=1_000_000))
-        time.sleep(2 * PLANT_SLICE * 10.0)                # the plant is busy with it
+        time.sleep(PLANT_SLICE * 10.0 / 2)                 # the plant is busy with it
         reply = link.request(MsgType.SAFE, b"", {MsgType.STATUS}, WATCHDOG_S)
         assert reply is not None and reply.type == MsgType.STATUS
         snap = emulator.snapshot()
