@@ -55,7 +55,7 @@ class ResultWriter:
 
     def __init__(self, path: Path, names: Sequence[str], units: Sequence[str | None],
                  columns: Sequence[tuple[str, int]], buses: dict[str, np.ndarray],
-                 block_rows: int = 4096, flush_interval: float = 0.25,
+                 block_rows: int | None = None, flush_interval: float = 0.25,
                  parquet: bool = False) -> None:
         self.path = Path(path)
         self.names, self.units = list(names), list(units)
@@ -71,7 +71,9 @@ class ResultWriter:
         self._pairs = [(kind, buses[kind]) for kind in kinds]
         self._columns = [(kinds.index(kind), slot) for kind, slot in columns]
         self._kinds = [kind for kind, _ in columns]
-        self._block_rows = block_rows
+        # Blocks of about 4 MB (fewer wake-ups of the writer), 1024 to 16384 rows.
+        width = sum(bus.itemsize * len(bus) for _, bus in self._pairs) + 8
+        self._block_rows = block_rows or max(1024, min(16384, (4 << 20) // width))
         self._flush_interval = flush_interval
         if parquet and _pa is None:
             self._file.close()
@@ -97,6 +99,9 @@ class ResultWriter:
         self._blocks = [np.empty((self._block_rows, len(bus)), dtype=bus.dtype)
                         for _, bus in self._pairs]
         self._targets = [(block, bus) for block, (_, bus) in zip(self._blocks, self._pairs)]
+        if len(self._targets) == 1:
+            (self._block, self._bus), = self._targets
+            self.write = self._write_one  # type: ignore[method-assign]
         self._row = 0
 
     @property
@@ -110,6 +115,16 @@ class ResultWriter:
         self._times[row] = time
         for block, bus in self._targets:
             block[row] = bus
+        row += 1
+        self._row = row
+        if row == self._block_rows or not row & 63 and self._flush_due():
+            self._hand_off()
+
+    def _write_one(self, time: float) -> None:
+        """:meth:`write` where the recorded signals are all on one bus (most systems)."""
+        row = self._row
+        self._times[row] = time
+        self._block[row] = self._bus
         row += 1
         self._row = row
         if row == self._block_rows or not row & 63 and self._flush_due():
