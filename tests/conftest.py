@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import getpass
+import os
 import shutil
 import subprocess
+import tempfile
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import fmpy
@@ -37,6 +41,38 @@ def _fmpy_default_logger():
     from ccpp_cosim.export.fmpy_logger import restore_default_logger
 
     restore_default_logger()
+
+
+# What a run may leave in the temp dir on purpose: the caches that make the next run start at
+# once (compiled kernels, built FMUs and SSPs, tabulated allocation maps) and pytest's own tmp_path
+# root (it prunes that itself). Anything else left there after the session is a leak.
+KEPT_IN_TEMP = ("ccpp-cosim-numba-cache", "ccpp-cosim-hypothesis", "ccpp_cosim-fmus",
+                "ccpp_cosim-ssp", "ccpp_cosim-allocation", f"pytest-of-{getpass.getuser()}")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def temp_dir_left_clean() -> Iterator[None]:
+    """Fails the session if the tests left anything in the temp dir but ``KEPT_IN_TEMP``
+    (set CCPP_TEST_ALLOW_TEMP_LEFTOVERS=1 where other programs share the temp dir)."""
+    from ccpp_cosim.master.components import remove_extractions
+
+    temp = Path(tempfile.gettempdir())
+    before = set(os.listdir(temp))
+    yield
+    if os.environ.get("CCPP_TEST_ALLOW_TEMP_LEFTOVERS"):
+        return
+    remove_extractions()  # the master's FMU folders of this process, as its exit would
+    left = sorted(set(os.listdir(temp)) - before - set(KEPT_IN_TEMP))
+    assert not left, f"the tests left {len(left)} entries in {temp}: {', '.join(left[:20])}"
+
+
+def simulate(fmu: Path | str, **options):
+    """``fmpy.simulate_fmu`` on a copy of the FMU unpacked here and removed afterwards, whatever
+    happens: fmpy 0.3.32 leaves its own unpacked copy in the temp dir when the simulation raises
+    (it removes it only after a successful run), and several tests make it raise on purpose."""
+    with tempfile.TemporaryDirectory(prefix="ccpp_simulate_") as unzipped:
+        fmpy.extract(str(fmu), unzipped)
+        return fmpy.simulate_fmu(unzipped, **options)
 
 
 @pytest.fixture(scope="session")

@@ -9,12 +9,13 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 from ccpp_cosim.bldc import DEFAULTS
 from ccpp_cosim.numba_cache import CACHE_ROOT
 from ccpp_cosim.build import FMU_SOURCES, build_fmu, fmu_source
+
+from conftest import simulate
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +30,7 @@ def test_fmu_validates(fmu):
 
 @pytest.mark.parametrize("mode", [0, 1, 2])
 def test_fmu_simulates_to_no_load_speed(fmu, mode):
-    result = simulate_fmu(str(fmu), stop_time=0.25, output_interval=1e-3,
+    result = simulate(str(fmu), stop_time=0.25, output_interval=1e-3,
                           start_values={"v_ref": 5.0, "mode": mode},
                           output=["omega_m", "speed_rpm", "i_a"])
     expected = 0.5 * DEFAULTS.V_bus / DEFAULTS.ke
@@ -44,7 +45,7 @@ def test_fmu_reports_bad_input_as_error_status(fmu):
         messages.append(message.decode())
 
     with pytest.raises(Exception):
-        simulate_fmu(str(fmu), stop_time=0.01, output_interval=1e-3,
+        simulate(str(fmu), stop_time=0.01, output_interval=1e-3,
                      start_values={"v_ref": 12.0}, logger=logger, debug_logging=True)
     assert any("v_ref" in m and "12" in m for m in messages), messages
 
@@ -56,7 +57,7 @@ def test_fmu_refuses_bad_parameter_at_initialisation(fmu):
         messages.append(message.decode())
 
     with pytest.raises(Exception):
-        simulate_fmu(str(fmu), stop_time=0.01, start_values={"R": -0.8}, logger=logger,
+        simulate(str(fmu), stop_time=0.01, start_values={"R": -0.8}, logger=logger,
                      debug_logging=True)
     assert any("R = -0.8" in m for m in messages), messages
 

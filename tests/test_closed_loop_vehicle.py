@@ -12,6 +12,8 @@ from scipy import signal
 from ccpp_cosim.model import ModelError
 from ccpp_cosim.vehicle import AltitudeVehicle, HeaveState, RotorThrustMap, advance_heave
 
+from conftest import simulate
+
 ROOT = Path(__file__).resolve().parents[1]
 G = 9.81
 M = 0.205
@@ -144,14 +146,13 @@ def test_a_non_finite_thrust_is_refused() -> None:
 
 
 def test_vehicle_fmu_validates_and_falls_freely_under_fmpy(tmp_path: Path) -> None:
-    from fmpy import simulate_fmu
     from fmpy.validation import validate_fmu
 
     from ccpp_cosim.build import build_fmu, fmu_source
 
     fmu = build_fmu(fmu_source(ROOT / "fmus" / "vehicle" / "ccpp_vehicle_fmu.py"), tmp_path)
     assert validate_fmu(str(fmu)) == []
-    result = simulate_fmu(str(fmu), stop_time=0.5, output_interval=1e-3,
+    result = simulate(str(fmu), stop_time=0.5, output_interval=1e-3,
                           start_values={"z_0": 5.0, "z_ref": 5.0, "kp": 0.0, "ki": 0.0,
                                         "kd": 0.0, "actuation": 1},
                           output=["z", "v_z", "thrust_demand"])

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description, simulate_fmu
+from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
@@ -16,6 +16,8 @@ from ccpp_cosim.build import build_fmu, fmu_source
 from ccpp_cosim.controller.model import DEFAULT_SPEED_B, DEFAULT_SPEED_GAINS, CcppController
 from ccpp_cosim.linkage import kinematics
 from ccpp_cosim.model import ModelError
+
+from conftest import simulate
 
 WRAPPER = Path(__file__).resolve().parents[1] / "fmus" / "controller" / "ccpp_controller_fmu.py"
 
@@ -129,7 +131,7 @@ def test_fmu_validates_and_simulates(fmu):
     signal = np.array([(0.0, 100.0, 0.0), (0.02, 100.0, 10.0)],
                       dtype=[("time", float), ("speed_setpoint_rpm", float),
                              ("collective_cmd", float)])
-    result = simulate_fmu(fmu, stop_time=0.02, output_interval=1e-3, input=signal,
+    result = simulate(fmu, stop_time=0.02, output_interval=1e-3, input=signal,
                           start_values={"speed_ramp": 0.0},
                           output=["v_ref", "enable", "direction_1", "L_target_1"])
     assert result["v_ref"][-1] == pytest.approx(
@@ -138,12 +140,12 @@ def test_fmu_validates_and_simulates(fmu):
     assert result["enable"][-1]
 
 
-def test_fmu_refuses_bad_parameters_and_nan_inputs(fmu):
+def test_fmu_refuses_bad_parameters_and_nan_inputs(fmu, tmp_path):
     with pytest.raises(Exception):
-        simulate_fmu(fmu, stop_time=0.01, start_values={"sample_time": 0.0})
+        simulate(fmu, stop_time=0.01, start_values={"sample_time": 0.0})
     with pytest.raises(Exception):
-        simulate_fmu(fmu, stop_time=0.01, start_values={"v_ref_min": 9.0, "v_ref_max": 1.0})
-    unzipped = extract(fmu)
+        simulate(fmu, stop_time=0.01, start_values={"v_ref_min": 9.0, "v_ref_max": 1.0})
+    unzipped = extract(fmu, tmp_path / "unzipped")
     description = read_model_description(unzipped)
     refs = {v.name: v.valueReference for v in description.modelVariables}
     slave = FMU2Slave(guid=description.guid, unzipDirectory=unzipped,
@@ -163,7 +165,7 @@ def test_fmu_refuses_bad_parameters_and_nan_inputs(fmu):
 
 
 def test_fmu_in_allocation_mode_reports_the_achieved_vector(fmu):
-    result = simulate_fmu(fmu, stop_time=0.01, output_interval=1e-3,
+    result = simulate(fmu, stop_time=0.01, output_interval=1e-3,
                           start_values={"allocation_on": True, "thrust_cmd": 30.0,
                                         "force_y_cmd": 3.0, "force_z_cmd": -4.0},
                           output=["thrust_achieved", "force_y_achieved", "force_z_achieved",

@@ -32,6 +32,8 @@ from ccpp_cosim.hw.proxy import HardwareProxy, LinkError, RigFault
 from ccpp_cosim.hw.states import RigState
 from ccpp_cosim.model import ModelError
 
+from conftest import simulate
+
 REPO = Path(__file__).resolve().parents[1]
 GAIN_RPM_PER_V = 300.0      # stand-in motor: steady speed per volt of reference
 TAU = 0.1                   # s, its time constant
@@ -324,9 +326,8 @@ def test_fmu_is_valid_and_claims_no_state_save(proxy_fmu: Path) -> None:
 
 
 def test_fmu_runs_against_the_emulator_and_terminates_safe(proxy_fmu: Path) -> None:
-    from fmpy import simulate_fmu
     with rig() as emulator:
-        result = simulate_fmu(str(proxy_fmu), stop_time=0.3, step_size=DT, output_interval=DT,
+        result = simulate(str(proxy_fmu), stop_time=0.3, step_size=DT, output_interval=DT,
                               start_values={"port": emulator.device, "v_ref": 4.0,
                                             "enable": True, "pulse_rate_1": 200.0,
                                             "direction_1": 1},
@@ -340,11 +341,10 @@ def test_fmu_runs_against_the_emulator_and_terminates_safe(proxy_fmu: Path) -> N
 
 
 def test_fmu_link_loss_is_an_error_status_not_discard_and_rig_safe(proxy_fmu: Path) -> None:
-    from fmpy import simulate_fmu
     from fmpy.fmi1 import FMICallException
     with rig(FaultPlan(stall_after=10, stall_s=0.5)) as emulator:
         with pytest.raises(FMICallException) as error:
-            simulate_fmu(str(proxy_fmu), stop_time=1.0, step_size=DT,
+            simulate(str(proxy_fmu), stop_time=1.0, step_size=DT,
                          start_values={"port": emulator.device, "v_ref": 4.0, "enable": True,
                                        "timeout": 0.02, "max_link_errors": 2})
         assert error.value.status not in (0, 1, 2)        # not OK, Warning or Discard

@@ -38,6 +38,13 @@ needs_libcosimpy = pytest.mark.skipif(
     reason="libcosimpy not installed (pip install libcosimpy==0.0.6)")
 
 
+@pytest.fixture
+def ecos_temp(monkeypatch, tmp_path):
+    """ecos unpacks an SSP into $TMPDIR/ecos_ssp_<uuid> and never removes it: point it (its
+    native code reads $TMPDIR at each call) at this test's folder while it runs."""
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+
+
 def ecospy_or_skip():
     return pytest.importorskip("ecospy", reason="ecospy not installed (pip install "
                                                 "ecospy==0.7.2; needs Debian's libtbb12)")
@@ -118,7 +125,7 @@ def test_libcosim_runs_the_lag_ssp_as_our_jacobi_master(lag_ssp, tmp_path):
     assert max_difference(gauss_seidel, theirs) > 1e-3  # libcosim does not step Gauss–Seidel
 
 
-def test_ecos_runs_the_lag_ssp_as_our_jacobi_master(lag_ssp, tmp_path):
+def test_ecos_runs_the_lag_ssp_as_our_jacobi_master(lag_ssp, tmp_path, ecos_temp):
     ecospy_or_skip()
     from ccpp_cosim.export.ssp_interop import run_ecospy_ssp
 
@@ -198,7 +205,7 @@ def test_libcosim_runs_the_default_system_as_our_jacobi_master(ccpp_ssp, ccpp_ja
     assert max_difference(ccpp_jacobi, theirs) <= TOLERANCE
 
 
-def test_ecos_runs_the_default_system_as_our_jacobi_master(ccpp_ssp, ccpp_jacobi):
+def test_ecos_runs_the_default_system_as_our_jacobi_master(ccpp_ssp, ccpp_jacobi, ecos_temp):
     ecospy_or_skip()
     from ccpp_cosim.export.ssp_interop import run_ecospy_ssp
 

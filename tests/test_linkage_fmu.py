@@ -4,12 +4,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from ccpp_cosim.build import build_fmu, fmu_source
 from ccpp_cosim.linkage import kinematics
 from ccpp_cosim.linkage.actuator import PULSES_PER_INCH
+
+from conftest import simulate
 
 WRAPPER = Path(__file__).resolve().parents[1] / "fmus" / "linkage" / "ccpp_linkage_fmu.py"
 
@@ -27,7 +29,7 @@ def test_fmu_validates_and_declares_units(fmu):
 
 
 def test_fmu_reaches_the_fig_13_setting(fmu):
-    result = simulate_fmu(fmu, stop_time=1.0, step_size=1e-3, output_interval=1e-3,
+    result = simulate(fmu, stop_time=1.0, step_size=1e-3, output_interval=1e-3,
                           start_values={"collective_cmd": 29.0, "cyclic1_cmd": -20.0,
                                         "max_pulse_rate": 3200.0})
     assert result["time"][-1] == pytest.approx(1.0)
@@ -40,7 +42,7 @@ def test_fmu_reaches_the_fig_13_setting(fmu):
 
 def test_fmu_discards_a_negative_pulse_rate(fmu):
     messages = []
-    result = simulate_fmu(fmu, stop_time=0.1, step_size=1e-3, debug_logging=True,
+    result = simulate(fmu, stop_time=0.1, step_size=1e-3, debug_logging=True,
                           logger=lambda *args: messages.append(args[-1].decode()),
                           start_values={"manual": True, "pulse_rate_1": -5.0, "direction_1": 1})
     assert result["time"][-1] < 0.1          # the first step was refused (fmi2Discard)
@@ -49,7 +51,7 @@ def test_fmu_discards_a_negative_pulse_rate(fmu):
 
 def test_fmu_logs_a_clamped_command_as_a_warning(fmu):
     messages = []
-    result = simulate_fmu(fmu, stop_time=0.01, step_size=1e-3, debug_logging=True,
+    result = simulate(fmu, stop_time=0.01, step_size=1e-3, debug_logging=True,
                           logger=lambda *args: messages.append(args[-1].decode()),
                           start_values={"collective_cmd": 35.0})
     assert result["time"][-1] == pytest.approx(0.01) and result["cmd_clamped"][-1]

@@ -7,13 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from ccpp_cosim.build import build_fmu, fmu_source
 from ccpp_cosim.propeller.model import Propeller
+
+from conftest import simulate
 
 WRAPPER = Path(__file__).resolve().parents[1] / "fmus" / "propeller" / "ccpp_propeller_fmu.py"
 
@@ -36,7 +38,7 @@ def test_fmu_simulates_and_matches_the_model(fmu: Path) -> None:
     pitch = np.radians(16.0) + np.radians(5.0) * np.cos(azimuth)
     start = {"omega": 45.0, "shaft_angle": shaft_angle, "pitch_input": 0, "inflow_model": 1,
              **{f"blade_pitch_{i + 1}": float(p) for i, p in enumerate(pitch)}}
-    result = simulate_fmu(str(fmu), stop_time=0.05, output_interval=0.01, start_values=start)
+    result = simulate(str(fmu), stop_time=0.05, output_interval=0.01, start_values=start)
     model = Propeller(**start)
     model.initialize(0.0)
     assert result["thrust_mean"][-1] == pytest.approx(model.thrust_mean, rel=1e-9)
@@ -65,5 +67,5 @@ def test_fmu_reports_non_finite_input_as_error(fmu: Path, tmp_path: Path) -> Non
 
 def test_fmu_refuses_bad_geometry_at_initialisation(fmu: Path) -> None:
     with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
-        simulate_fmu(str(fmu), stop_time=0.01, output_interval=0.01,
+        simulate(str(fmu), stop_time=0.01, output_interval=0.01,
                      start_values={"rotor": 2, "hub_radius": 0.2, "radius": 0.1})

@@ -97,6 +97,10 @@ def _cache_key(rotor: Rotor, v_axial: float, rpm_slices: np.ndarray) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
+#: Tabulated load maps, by a hash of what they depend on (rebuilt when missing or unreadable).
+ALLOCATION_CACHE = Path(tempfile.gettempdir()) / "ccpp_cosim-allocation"
+
+
 class LoadMap:
     """Revolution-averaged thrust and side force over (collective, cyclic, rpm), interpolated.
 
@@ -112,7 +116,7 @@ class LoadMap:
         self.rpm_slices = np.asarray(rpm_slices, dtype=float)
         key = _cache_key(rotor, v_axial, self.rpm_slices)
         table = self._memory.get(key)
-        path = Path(tempfile.gettempdir()) / f"ccpp_cosim_allocation_{key}.npy"
+        path = ALLOCATION_CACHE / f"{key}.npy"
         if table is None and disk_cache and path.is_file():
             try:
                 table = np.load(path)
@@ -122,6 +126,7 @@ class LoadMap:
             table = self._tabulate()
             if disk_cache:
                 try:
+                    path.parent.mkdir(exist_ok=True)
                     np.save(path, table)
                 except OSError:
                     pass

@@ -1,9 +1,10 @@
 """Components the master steps: an FMU through fmpy, or a model class in process.
 
 Both expose the same interface. Signals live in four typed buses (numpy arrays: float64 for
-Real, int32 for Integer, Enumeration and Boolean, Python str objects for String); before the run each component is told which bus slots feed
-its inputs and which receive its outputs (:meth:`Component.bind`), so that one step costs one
-batched set per type, one doStep and one batched get per type.
+Real, int32 for Integer, Enumeration and Boolean, Python str objects for String); before the run
+each component is told which bus slots feed its inputs and which receive its outputs
+(:meth:`Component.bind`), so that one step costs one batched set per type, one doStep and one
+batched get per type.
 """
 
 from __future__ import annotations
@@ -200,6 +201,14 @@ _ISSUED_CALLBACKS: list[Any] = []
 # mapped after dlclose, so unpacking it afresh for every component of every run would map a new
 # copy each time (about 1 MiB per instance per run in a long sweep). The folders go at exit.
 _EXTRACTIONS: dict[tuple[str, int, int], str] = {}
+_unpack_root: str | None = None  # where to unpack instead of the temp dir (a sweep worker's)
+
+
+def unpack_fmus_into(folder: str) -> None:
+    """Unpack FMUs below ``folder`` from now on: a Dask worker's own directory, which goes with
+    the worker, since a worker process is ended past the exit handlers that remove them."""
+    global _unpack_root
+    _unpack_root = folder
 
 
 def _extracted(fmu: Path) -> str:
@@ -208,7 +217,7 @@ def _extracted(fmu: Path) -> str:
     stat = fmu.stat()
     key = (str(fmu.resolve()), stat.st_mtime_ns, stat.st_size)
     if key not in _EXTRACTIONS:
-        target = tempfile.mkdtemp(prefix=f"ccpp_{fmu.stem}_")
+        target = tempfile.mkdtemp(prefix=f"ccpp_{fmu.stem}_", dir=_unpack_root)
         _EXTRACTIONS[key] = str(extract(str(fmu), unzipdir=target))
     return _EXTRACTIONS[key]
 
@@ -416,9 +425,11 @@ class FmuComponent(Component):
         self._inputs_sent = False
         self._strings_in = self._strings_out = None
         if binding.input_vars["String"]:
-            self._strings_in = self._string_batch(binding.input_vars["String"], binding.input_slots["String"])
+            self._strings_in = self._string_batch(binding.input_vars["String"],
+                                                  binding.input_slots["String"])
         if binding.output_vars["String"]:
-            self._strings_out = self._string_batch(binding.output_vars["String"], binding.output_slots["String"])
+            self._strings_out = self._string_batch(binding.output_vars["String"],
+                                                   binding.output_slots["String"])
         for kind in BUS_TYPES[:3]:
             ctype = ctypes.c_double if kind == "Real" else ctypes.c_int
             if binding.input_vars[kind]:

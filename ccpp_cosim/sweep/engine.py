@@ -18,6 +18,7 @@ import math
 import os
 import shutil
 import sys
+import tempfile
 import time as _time
 import uuid
 from collections.abc import Iterator
@@ -116,6 +117,28 @@ def check_sweep(spec: SweepSpec, fmu_dir: Path | None = None) -> dict[str, str]:
         simulation.close()
 
 
+def _worker_housekeeping() -> Any:
+    """A worker plugin that has the master unpack FMUs into the worker's own directory, which
+    goes with the worker: a worker process is ended by its nanny, past the exit handlers that
+    remove them in a plain process (:func:`ccpp_cosim.master.components.remove_extractions`)."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class Housekeeping(WorkerPlugin):
+        name = "ccpp-cosim-housekeeping"
+
+        def setup(self, worker: Any) -> None:
+            from ccpp_cosim.master.components import unpack_fmus_into
+
+            unpack_fmus_into(worker.local_directory)
+
+        def teardown(self, worker: Any) -> None:
+            from ccpp_cosim.master.components import remove_extractions
+
+            remove_extractions()
+
+    return Housekeeping()
+
+
 @contextlib.contextmanager
 def dask_client(n_workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
     """A client of a running scheduler, or of a local cluster of ``n_workers`` (default: one
@@ -125,6 +148,7 @@ def dask_client(n_workers: int | None = None, scheduler: str | None = None) -> I
 
     if scheduler is not None:
         with Client(scheduler, timeout="20s") as client:
+            client.register_plugin(_worker_housekeeping())
             yield client
         return
     if n_workers is None:
@@ -136,10 +160,14 @@ def dask_client(n_workers: int | None = None, scheduler: str | None = None) -> I
     forget_fmu_resources()  # the workers inherit sys.path: not an FMU's bundled packages
     # A run that takes its worker process down (a crash in native FMU code) is tried once more
     # on a fresh worker, then recorded as failed, rather than killing four workers in turn.
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+    # Dask's scratch space (the workers' folders, spill and lock files) goes with the cluster.
+    with tempfile.TemporaryDirectory(prefix="ccpp_dask_") as scratch, \
+            dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                             "temporary-directory": scratch}), \
             LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                          host="127.0.0.1", dashboard_address=None) as cluster, \
             Client(cluster) as client:
+        client.register_plugin(_worker_housekeeping())
         yield client
 
 
