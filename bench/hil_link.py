@@ -83,8 +83,8 @@ def run_case(baud: int, rate: float | None, seconds: float) -> dict[str, float]:
         process.wait(10)
     report = pacer.report() if pacer else None
     return {"baud": baud, "target": rate or 0.0, "steps": steps, "rate": steps / elapsed,
-            "misses": report.overruns if report else 0, "failed": failed,
-            "miss_pct": 100 * report.overrun_fraction if report else 0.0,
+            "misses": report.late_steps if report else 0, "failed": failed,
+            "miss_pct": 100 * report.late_fraction if report else 0.0,
             "worst_late_ms": 1e3 * report.worst_lateness if report else 0.0,
             "rt_mean_ms": 1e3 * statistics.fmean(round_trips),
             "rt_max_ms": 1e3 * max(round_trips),

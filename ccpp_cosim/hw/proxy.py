@@ -19,6 +19,11 @@ real rig it is sampled when the command arrives, one communication step earlier.
 Every way out — :meth:`terminate`, a bad input, a lost link, a rig fault, any exception including
 KeyboardInterrupt — commands the rig to its safe state (SAFE: motor disabled, actuators held)
 before it returns. If the host dies without that, the rig's watchdog does it.
+
+The rig is not trusted: an IDENTITY of another protocol version, a reply that does not decode,
+a TELEMETRY in a state the request cannot leave it in, sensor values outside the limits table
+(:mod:`ccpp_cosim.hw.limits`) or rig time running backwards stop the run (:class:`RigFault`,
+naming the field and value), the rig commanded safe first.
 """
 
 from __future__ import annotations
@@ -28,14 +33,19 @@ import math
 import time
 import weakref
 
+from ccpp_cosim.hw.limits import WATCHDOG_MS
 from ccpp_cosim.hw.link import Link, LinkClosed
-from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, PULSE_RATE_MAX, Command, FaultFlag, Frame,
-                                    Hello, Identity, MsgType, Nack, NackCode, ProtocolError,
-                                    Telemetry)
+from ccpp_cosim.hw.protocol import (DT_MAX, PROTOCOL_VERSION, PULSE_RATE_MAX, V_REF_MAX,
+                                    Command, FaultFlag, Frame, Hello, Identity, MsgType, Nack,
+                                    NackCode, ProtocolError, Telemetry)
 from ccpp_cosim.hw.states import RigState
 from ccpp_cosim.model import Model, ModelError, boolean, integer, real, string
 
 log = logging.getLogger("ccpp_cosim.hw")
+
+#: States a TELEMETRY may report, by the request it answers (a FAULT is reported as such).
+HEARTBEAT_STATES = frozenset({RigState.IDLE, RigState.ARMED, RigState.RUNNING})
+COMMAND_STATES = frozenset({RigState.RUNNING})
 
 HANDSHAKE_TIMEOUT = 0.25   # s, shortest wait for each reply of the handshake
 
@@ -114,6 +124,7 @@ class HardwareProxy(Model):
         self._armed = False
         self._step_index = 0
         self._consecutive_failures = 0
+        self._last_time_us: int | None = None
 
     # ------------------------------------------------------------ life cycle
 
@@ -123,8 +134,10 @@ class HardwareProxy(Model):
         if self.baudrate <= 0:
             raise ModelError(f"baudrate = {self.baudrate!r} must be positive")
         self.require_positive("timeout", "watchdog_timeout", "connect_timeout")
-        if self.watchdog_timeout > 65.0:
-            raise ModelError(f"watchdog_timeout = {self.watchdog_timeout!r} exceeds 65 s")
+        watchdog_ms = round(self.watchdog_timeout * 1000)
+        if WATCHDOG_MS.problem(watchdog_ms):
+            raise ModelError(f"watchdog_timeout = {self.watchdog_timeout!r} s: the rig accepts "
+                             f"{WATCHDOG_MS.min / 1000:g} to {WATCHDOG_MS.max / 1000:g} s")
         if self.retries < 0:
             raise ModelError(f"retries = {self.retries!r} must be >= 0")
         if self.max_link_errors < 1:
@@ -154,14 +167,18 @@ class HardwareProxy(Model):
         if reply is None:
             raise LinkError(f"port = {self.port!r}: no answer to HELLO from the rig within "
                             f"connect_timeout = {self.connect_timeout} s")
-        self.identity = Identity.unpack(reply.payload)
+        self.identity = self._decode(Identity, reply)
+        if self.identity.version != PROTOCOL_VERSION:
+            raise RigFault(f"port = {self.port!r}: the rig speaks protocol version "
+                           f"{self.identity.version}, this host version {PROTOCOL_VERSION}")
+        self._last_time_us = None                 # a new session: the rig's clock may restart
         if self.identity.state == RigState.FAULT:
             if self._exchange(MsgType.CLEAR_FAULT, b"", MsgType.STATUS, 3, wait) is None:
                 raise LinkError(f"port = {self.port!r}: no answer to CLEAR_FAULT")
         reply = self._exchange(MsgType.HEARTBEAT, b"", MsgType.TELEMETRY, 3, wait)
         if reply is None:
             raise LinkError(f"port = {self.port!r}: no telemetry from the rig")
-        self._take_telemetry(Telemetry.unpack(reply.payload))
+        self._take_telemetry(self._decode(Telemetry, reply), "HEARTBEAT")
         log.info("rig %s (serial %d, firmware %s) on %s", self.identity.rig_id,
                  self.identity.serial_number, self.identity.firmware, self.port)
 
@@ -197,7 +214,7 @@ class HardwareProxy(Model):
 
     def _check_inputs(self) -> None:
         self.require_finite_inputs()
-        self.require_range("v_ref", 0.0, 10.0)
+        self.require_range("v_ref", 0.0, V_REF_MAX)
         if self.direction not in (1, -1):
             raise ModelError(f"direction = {self.direction!r} must be +1 or -1")
         for j in (1, 2, 3):
@@ -217,6 +234,9 @@ class HardwareProxy(Model):
         self._check_inputs()
         if self._link is None:
             raise LinkError(f"port = {self.port!r}: link is closed")
+        if not 0.0 < dt <= DT_MAX:
+            raise ModelError(f"communication step dt = {dt!r} s: the rig accepts up to "
+                             f"{DT_MAX:g} s")
         self._step_index += 1
         started = time.perf_counter()
         reply = None
@@ -237,7 +257,7 @@ class HardwareProxy(Model):
         self._consecutive_failures = 0
         self.link_ok = True
         self.round_trip = time.perf_counter() - started
-        self._take_telemetry(Telemetry.unpack(reply.payload))
+        self._take_telemetry(self._decode(Telemetry, reply), "COMMAND")
 
     def _step_failed(self, t: float) -> None:
         self._consecutive_failures += 1
@@ -258,8 +278,9 @@ class HardwareProxy(Model):
         for _ in range(attempts):
             try:
                 reply = self._link.request(msg_type, payload, {expect}, timeout or self.timeout)
-            except LinkClosed:
-                return None
+            except LinkClosed as error:     # a closed port does not come back: say so at once
+                raise LinkError(f"port = {self.port!r}: {error} (during {msg_type.name})") \
+                    from None
             if reply is None:
                 continue
             if reply.type == MsgType.NACK:
@@ -271,15 +292,38 @@ class HardwareProxy(Model):
             return reply
         return None
 
-    def _take_telemetry(self, telemetry: Telemetry) -> None:
+    def _decode(self, message: type, reply: Frame):
+        try:
+            return message.unpack(reply.payload)
+        except ProtocolError as error:
+            raise RigFault(f"port = {self.port!r}: the rig's {message.__name__.upper()} does not "
+                           f"decode: {error}") from None
+
+    def _take_telemetry(self, telemetry: Telemetry, request: str) -> None:
+        """Check the rig's reply to ``request`` and take it; RigFault naming what is wrong."""
+        if telemetry.state == RigState.FAULT:
+            self.rig_state, self.fault_flags = telemetry.state, telemetry.faults
+            raise RigFault(f"rig in FAULT, fault_flags = {telemetry.faults} "
+                           f"({fault_names(telemetry.faults)})")
+        allowed = HEARTBEAT_STATES if request == "HEARTBEAT" else COMMAND_STATES
+        if telemetry.state not in allowed:
+            raise RigFault(f"port = {self.port!r}: rig telemetry after {request}: state = "
+                           f"{telemetry.state} ({_state_name(telemetry.state)}), expected "
+                           + " or ".join(s.name for s in sorted(allowed)))
+        problem = telemetry.problem()
+        if problem:
+            raise RigFault(f"port = {self.port!r}: rig telemetry out of range: {problem}")
+        previous_s = self.rig_time if self._last_time_us is not None else 0.0
+        rig_time = _unwrap_time(previous_s, telemetry.time_us)
+        if self._last_time_us is not None and rig_time < previous_s:
+            raise RigFault(f"port = {self.port!r}: rig telemetry: time_us = {telemetry.time_us} "
+                           f"runs backwards (rig_time {rig_time:.6f} s after {previous_s:.6f} s)")
+        self._last_time_us = telemetry.time_us
         self.hall_speed_rpm = telemetry.hall_speed_rpm
         self.V_pot_1, self.V_pot_2, self.V_pot_3 = telemetry.v_pots
         self.rig_state = telemetry.state
         self.fault_flags = telemetry.faults
-        self.rig_time = _unwrap_time(self.rig_time, telemetry.time_us)
-        if telemetry.state == RigState.FAULT:
-            raise RigFault(f"rig in FAULT, fault_flags = {telemetry.faults} "
-                           f"({fault_names(telemetry.faults)})")
+        self.rig_time = rig_time
 
     def _update_counters(self, link: Link) -> None:
         counters = link.counters

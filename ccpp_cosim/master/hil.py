@@ -7,13 +7,16 @@ on the proxy's variable of the same name (the rig interface, docs/interface.md),
 controller and its connections do not change. Recorded signals and plots of replaced components
 are kept where the proxy has the same variable, dropped otherwise. ``[hil] step`` sets the
 communication step with the rig (a serial link exchanges a frame pair per step: at 115200 baud
-that takes 5.4 ms, so the default system runs the rig at 10 ms).
+that takes 5.4 ms, so the default system runs the rig at 10 ms); a step given on the command line
+(``--step``, recorded as an override of ``system.step``) takes precedence. A step the rig would
+refuse (above the limits table's ``dt_us``) is refused here, before anything runs.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from ccpp_cosim.hw.protocol import DT_MAX, TIME_LSB
 from ccpp_cosim.master.errors import SystemFileError
 from ccpp_cosim.master.spec import ComponentSpec, Connection, PlotSpec, SystemSpec
 from ccpp_cosim.master.subsystem import split
@@ -55,8 +58,21 @@ def swap_in_proxy(system: SystemSpec, port: str, **proxy_parameters: Any) -> Sys
                           parameters={**system.hil.parameters, **proxy_parameters, "port": port})
     return system.with_changes(
         name=f"{system.name}-hil",
-        step=system.hil.step or system.step,
+        step=rig_step(system),
         components=tuple(c for c in system.components if c.name not in members) + (proxy,),
         connections=tuple(connections),
         events=tuple(e for e in system.events if e.target[0] not in members),
         outputs=outputs, plots=tuple(plots))
+
+
+def rig_step(system: SystemSpec) -> float:
+    """The communication step with the rig [s]: an override of ``system.step`` (``--step``),
+    else ``[hil] step``, else the system's step; refused if the rig cannot take it."""
+    assert system.hil is not None
+    overridden = any(name == "system.step" for name, _ in system.overrides)
+    step = system.step if overridden else (system.hil.step or system.step)
+    where = "--step" if overridden else ("hil.step" if system.hil.step else "system.step")
+    if not TIME_LSB <= step <= DT_MAX:
+        raise SystemFileError(system.path, where, f"step = {step!r} s: the rig accepts "
+                              f"{TIME_LSB:g} to {DT_MAX:g} s (PROTOCOL.md, limits)")
+    return step
