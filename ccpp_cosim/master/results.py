@@ -3,13 +3,13 @@
 Each recorded step costs the loop one copy of each typed bus into a block of rows (no
 formatting, no call per signal); full blocks (or every ``flush_interval`` s, for slow runs) go
 to a writer thread, which picks the recorded columns, formats and writes them, and flushes the
-file. With pyarrow the formatting runs in Arrow's C++ code outside the interpreter's lock, so
-it overlaps the stepping where a core is free, and on request a Parquet twin of the CSV is
-written from the same blocks; without pyarrow the thread formats in Python. Everything captured is on disk when the run stops for any
-reason (:meth:`ResultWriter.close`).
+file. With pyarrow the formatting runs in Arrow's C++ code outside the interpreter's lock, so it
+overlaps the stepping where a core is free, and on request a Parquet twin of the CSV is written
+from the same blocks; without pyarrow the thread formats in Python. Everything captured is on
+disk when the run stops for any reason (:meth:`ResultWriter.close`).
 
-The CSV has units in the header (``name [unit]``), Reals in their shortest exact form,
-Integers, Enumerations and Booleans (0/1) as integers, Strings quoted.
+The CSV has units in the header (``name [unit]``), Reals in their shortest exact form, Integers,
+Enumerations and Booleans (0/1) as integers, Strings quoted.
 """
 
 from __future__ import annotations

@@ -249,8 +249,8 @@ class Simulation:
             component, _, variable = signal.partition(".")
             self.recorded_columns.append(self.slot[(component, variable)])
             self.recorded_units.append(self.components[component].variables[variable].unit)
-        self.notes = [f"unit conversion {c}: {self.components[c.source[0]].variables[c.source[1]].unit}"
-                      f" -> {self.components[c.target[0]].variables[c.target[1]].unit}, "
+        unit = lambda end: self.components[end[0]].variables[end[1]].unit  # noqa: E731
+        self.notes = [f"unit conversion {c}: {unit(c.source)} -> {unit(c.target)}, "
                       f"x {scale:.12g} + {offset:.12g}"
                       for c, (scale, offset) in self.conversions.items()]
 
@@ -457,7 +457,8 @@ class Simulation:
                     if done % chunk == 0:
                         bar.update(chunk)
             except SimulationInterrupted as error:
-                result.status, result.message = "interrupted", f"{error} ({interrupts.signal_name() or 'SIGINT'})"
+                result.status = "interrupted"
+                result.message = f"{error} ({interrupts.signal_name() or 'SIGINT'})"
                 raise
             except KeyboardInterrupt:  # outside the main thread, where no handler is installed
                 result.status = "interrupted"
@@ -486,7 +487,8 @@ class Simulation:
                     result.parquet = writer.parquet_path
                     if pacer is not None:
                         report = pacer.report()
-                        result.pacing = report.as_dict() if hasattr(report, "as_dict") else dict(report)
+                        result.pacing = (report.as_dict() if hasattr(report, "as_dict")
+                                         else dict(report))
                     self._write_summary(out_dir, result, started)
         return result
 
