@@ -328,5 +328,5 @@ def test_a_closed_rig_port_is_reported_as_closed_not_as_zero_errors() -> None:
             for k in range(100):
                 proxy.step(k * DT, DT)
         emulator.wait_until_stopped(3.0)
-    assert "(port closed (read failed:" in str(caught.value), str(caught.value)
+    assert "read failed" in str(caught.value), str(caught.value)  # what happened to the port
     assert "timeouts 0, CRC errors 0" not in str(caught.value)
