@@ -24,3 +24,10 @@ LIFT_N = np.array([
     [0.06131, 0.18865, 0.31196, 0.71809, 0.71868],
     [0.07573, 0.23309, 0.39642, 0.93411, 0.93440],
 ])
+
+
+def table35_points() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Table 3.5 as points (rpm [rpm], pitch [deg], lift [N]), one per cell: the reference a
+    sweep's plot draws (``[plots] reference`` in ``examples/sweeps/thesis-thrust-table.toml``)."""
+    rpm, pitch = np.meshgrid(RPM, PITCH_DEG, indexing="ij")
+    return rpm.ravel(), pitch.ravel(), LIFT_N.ravel()

@@ -101,10 +101,12 @@ def plot_heat_map(table: Path | dict[str, np.ndarray], x: str, y: str, figure: s
     if len(xs) * len(ys) <= 100:
         finite = grid[np.isfinite(grid)]
         middle = (finite.min() + finite.max()) / 2 if finite.size else 0.0
+        scale = float(np.max(np.abs(finite))) if finite.size else 0.0
         for i in range(len(ys)):
             for j in range(len(xs)):
                 if np.isfinite(grid[i, j]):
-                    ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center", fontsize=7,
+                    shown = 0.0 if abs(grid[i, j]) < 1e-9 * scale else grid[i, j]  # rounding
+                    ax.text(j, i, f"{shown:.3g}", ha="center", va="center", fontsize=7,
                             color="white" if grid[i, j] < middle else "black")
                 else:
                     ax.text(j, i, "—", ha="center", va="center", fontsize=9, color="grey")
@@ -189,6 +191,28 @@ def plot_families(table: Path | dict[str, np.ndarray], x: str, by: str, figures:
     return save_figure(fig, png)
 
 
+def plot_xy(table: Path | dict[str, np.ndarray], x: str, y: str, by: str, along: str, png: Path,
+            title: str = "", units: dict[str, str] | None = None) -> Path:
+    """Figure ``y`` against figure ``x``, one line per value of the axis ``by``, its points in
+    the order of the axis ``along`` (e.g. thrust against side force per collective, along the
+    cyclic amplitude: the reachable thrust vectors)."""
+    columns = _ok(read_table(table) if isinstance(table, Path) else table)
+    values = np.unique(columns[by])
+    colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.9, max(len(values), 1)))
+    fig, ax = plt.subplots(figsize=(6.8, 5.2))
+    for colour, value in zip(colours, values):
+        rows = columns[by] == value
+        order = np.argsort(columns[along][rows], kind="stable")
+        ax.plot(columns[x][rows][order], columns[y][rows][order], "o-", color=colour, ms=3,
+                label=f"{by} = {value:g} {(units or {}).get(by, '')}".rstrip())
+    ax.set_xlabel(_label(x, units))
+    ax.set_ylabel(_label(y, units))
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title or f"{y} against {x} along {along}")
+    return save_figure(fig, png)
+
+
 def plot_sweep(spec: SweepSpec, table: Path, out_dir: Path,
                units: dict[str, str] | None = None) -> list[Path]:
     """The plots that fit the sweep (its own runs only, not those of other sweeps that share the
@@ -230,6 +254,10 @@ def plot_sweep(spec: SweepSpec, table: Path, out_dir: Path,
             written.append(plot_families(columns, x, by, figures,
                                          out_dir / f"{spec.name}-lines.png", spec.name, units,
                                          spec.plots.get("reference")))
+            if "xy" in spec.plots:
+                fx, fy = spec.plots["xy"]
+                written.append(plot_xy(columns, fx, fy, by, x, out_dir / f"{spec.name}-xy.png",
+                                       f"{spec.name}: {fy} against {fx} along {x}", units))
         return written
     if axes:
         return written + [plot_lines(columns, axes[0], figures,

@@ -115,7 +115,8 @@ class SweepSpec:
     path: Path | None = None
     #: The file's [plots] table: ``lines_by`` (an axis: lines of each figure against the other
     #: axis, one per value of it), ``reference`` ({table = "module:function", figure, label}:
-    #: published points drawn with them; the function returns (x, by, value) arrays).
+    #: published points drawn with them; the function returns (x, by, value) arrays), ``xy``
+    #: (two figures: the second against the first, one line per value of ``lines_by``).
     plots: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -312,7 +313,7 @@ def _parameter(name: str, raw: Any, system: SystemSpec, path: Path | None
 _SWEEP_KEYS = {"name", "description", "system", "scenario", "mode", "method", "samples", "seed",
                "stop_time", "step"}
 _TOP_KEYS = {"sweep", "parameters", "cases", "figures", "plots"}
-_PLOT_KEYS = {"lines_by", "reference"}
+_PLOT_KEYS = {"lines_by", "reference", "xy"}
 
 
 def _system_path(reference: str, path: Path | None) -> Path:
@@ -445,6 +446,11 @@ def _plots(raw: Any, axes: tuple[Axis, ...], figures: list[Figure], path: Path |
     if "lines_by" in raw and (raw["lines_by"] not in names or len(names) < 2):
         raise SweepFileError(path, "plots.lines_by", f"{raw['lines_by']!r} must be one of two or "
                              f"more swept axes (axes: {', '.join(names) or 'none'})")
+    xy = raw.get("xy")
+    if xy is not None and not (isinstance(xy, list) and len(xy) == 2 and "lines_by" in raw
+                               and set(xy) <= {f.name for f in figures}):
+        raise SweepFileError(path, "plots.xy", f"{xy!r} must be two figure names [x, y] "
+                             "(with plots.lines_by)")
     reference = raw.get("reference")
     if reference is not None:
         if "lines_by" not in raw:
