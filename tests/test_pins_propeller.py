@@ -26,10 +26,10 @@ def test_thesis_preset_is_table_3_3_and_the_symmetric_one_differs_only_in_clmin(
     assert list(symmetric.params) == [0.0, 2.87, -0.7, 0.7, 0.01, 0.0408, 0.0408, 0.0, 1e5, -0.5, 0.7]
 
 
-@pytest.mark.parametrize("exponent", [-1.0, -0.7, -0.5000001])
-def test_reynolds_factor_below_minus_one_half_is_the_power_law(exponent: float) -> None:
-    """The compiled factor takes a square root for exactly −0.5; any steeper exponent is the
-    power (Re/REref)^REexp (tests/test_propeller_kernel.py covers −0.5 and above)."""
+@pytest.mark.parametrize("exponent", [-1.0, -0.7, -0.5000001, 0.5])
+def test_reynolds_factor_away_from_minus_one_half_is_the_power_law(exponent: float) -> None:
+    """The compiled factor takes a square root for exactly −0.5; a steeper exponent, or +0.5,
+    is the power (Re/REref)^REexp (tests/test_propeller_kernel.py covers −0.5, −0.2, 0, 0.3)."""
     params = af.symmetric_naca0009().params
     params[af.RE_EXP] = exponent
     for reynolds in (2e3, 5e4, 3e5, 4e6):
@@ -50,3 +50,14 @@ def test_drag_at_zero_lift_scales_with_the_reynolds_power() -> None:
 def test_a_lift_slope_that_is_not_positive_is_refused(cla: float) -> None:
     with pytest.raises(ModelError, match="cla"):
         af.QpropAirfoil("flat", **{**TABLE_3_3, "cla": cla})
+
+
+@pytest.mark.parametrize("alpha, cl_limit", [(0.25, 0.5), (-0.25, -0.5)])
+def test_at_the_stall_limit_itself_the_section_is_not_stalled(alpha: float, cl_limit: float) -> None:
+    """QPROP stalls the section only beyond the limits (CL > CLmax, CL < CLmin): exactly on one,
+    CL is the linear value and no stall drag is added, so CL(α) is continuous there."""
+    section = af.QpropAirfoil("exact", cl0=0.0, cla=2.0, clmin=-0.5, clmax=0.5, cd0=0.01,
+                              cd2u=0.04, cd2l=0.04, clcd0=0.0, re_ref=1e5, re_exp=-0.5)
+    cl, cd = section.coefficients(np.array([alpha]), np.array([1e5]), np.array([0.0]))
+    assert cl[0] == cl_limit                              # 2.0 × ±0.25, exactly
+    assert cd[0] == pytest.approx(0.01 + 0.04 * cl_limit ** 2, rel=1e-15)
