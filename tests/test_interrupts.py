@@ -33,9 +33,12 @@ REPORTED = re.compile(r"run interrupted at t = ([0-9.e+-]+) s")
 
 
 def _start(args: list[str]) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    """The command in a process group of its own (as a terminal starts it)."""
+    env = {**os.environ,
+           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     return subprocess.Popen([sys.executable, "-m", "ccpp_cosim.cli", *args], cwd=REPO, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
 
 
 def _rows_in(path: Path) -> int:
@@ -46,14 +49,18 @@ def _rows_in(path: Path) -> int:
 
 
 def _interrupt_when(process: subprocess.Popen, csv: Path, rows: int, wait: float = 240,
-                    signum: int = signal.SIGINT) -> str:
-    """``signum`` (SIGINT) once ``csv`` has ``rows`` rows; the process's stderr."""
+                    signum: int = signal.SIGINT, group: bool = False) -> str:
+    """``signum`` (SIGINT) once ``csv`` has ``rows`` rows, to the process or (``group``) to
+    its whole process group, as a terminal's Ctrl-C; the process's stderr."""
     deadline = time.monotonic() + wait
     while time.monotonic() < deadline and process.poll() is None and _rows_in(csv) < rows:
         time.sleep(0.05)
     assert process.poll() is None, process.communicate()[1]
     assert _rows_in(csv) >= rows, f"no rows in {csv} after {wait} s"
-    process.send_signal(signum)
+    if group:
+        os.killpg(process.pid, signum)
+    else:
+        process.send_signal(signum)
     _, stderr = process.communicate(timeout=120)
     return stderr
 
@@ -119,7 +126,8 @@ def test_hil_mode_interrupted_leaves_the_rig_safe(tmp_path: Path) -> None:
     assert "outputs safe" in emulator_err, emulator_err
 
 
-def test_sweep_interrupted_keeps_every_finished_run(tmp_path: Path) -> None:
+def test_sweep_interrupted_keeps_every_finished_run_and_its_workers_stay_quiet(
+        tmp_path: Path) -> None:
     (tmp_path / "slow.toml").write_text(
         f"[system]\nname = 'slow'\nstep = 0.01\nstop_time = 0.5\n"
         f"[components.lag]\nfmu = '{LAG_WRAPPER}'\nstart = {{ u = 1.0 }}\n"
@@ -132,7 +140,8 @@ def test_sweep_interrupted_keeps_every_finished_run(tmp_path: Path) -> None:
     out = tmp_path / "out"
     process = _start(["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-plots",
                       "--no-progress"])
-    stderr = _interrupt_when(process, out / "results.csv", 1)
+    # to the whole group, as a terminal's Ctrl-C: the Dask workers ignore it, the master stops
+    stderr = _interrupt_when(process, out / "results.csv", 1, group=True)
     assert process.returncode == 130, stderr
     assert re.search(r"sweep interrupted at t = [0-9.]+ s of wall time, after \d+ of 20 runs",
                      stderr), stderr

@@ -60,3 +60,19 @@ def catching_interrupts() -> Iterator[None]:
         if _depth == 0:
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
+
+
+@contextmanager
+def ignored_by_children() -> Iterator[None]:
+    """Within: SIGINT is ignored, so that processes started here (a sweep's Dask workers) ignore
+    it for life (an ignored signal stays ignored across exec, and Python then installs no
+    KeyboardInterrupt handler): a terminal's Ctrl-C, sent to the whole process group, reaches the
+    master alone, which stops them. A SIGINT in the window itself is lost."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -228,7 +228,9 @@ def _run_sweep(spec: SweepSpec, out_dir: Path, start: float, n_workers: int | No
         if todo:
             owned = contextlib.nullcontext(client) if client is not None else dask_client(
                 n_workers, scheduler)
-            with owned as active:
+            with contextlib.ExitStack() as stack:
+                with interrupts.ignored_by_children():  # a terminal's Ctrl-C is ours to handle
+                    active = stack.enter_context(owned)
                 failed = _submit_all(active, spec, todo, out_dir, table, ran_ids, keep, progress,
                                      fmu_dir, start)
     except SimulationInterrupted:
