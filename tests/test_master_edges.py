@@ -22,6 +22,7 @@ import pytest
 
 from ccpp_cosim.master import (ConnectionCheckError, Simulation, SimulationError, load_system,
                                parse_system, read_results, run_system)
+from ccpp_cosim.model import Model, string
 
 TESTS = Path(__file__).resolve().parent
 EDGES = TESTS / "native" / "edges"
@@ -330,3 +331,36 @@ def test_a_closed_rig_port_is_reported_as_closed_not_as_zero_errors() -> None:
         emulator.wait_until_stopped(3.0)
     assert "read failed" in str(caught.value), str(caught.value)  # what happened to the port
     assert "timeouts 0, CRC errors 0" not in str(caught.value)
+
+
+class Labeller(Model):
+    """Test model: ``label`` [text] is ``prefix`` and the step count; ``heard`` echoes ``text``."""
+
+    variables = (
+        string("prefix", "parameter", "step", "label prefix"),
+        string("text", "input", "", "a string in"),
+        string("label", "output", "", "prefix and step count"),
+        string("heard", "output", "", "text as received"),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        self.steps = 0
+        self.label = f"{self.prefix} 0"
+
+    def step(self, t: float, dt: float) -> None:
+        self.steps += 1
+        self.label = f"{self.prefix} {self.steps}"
+        self.heard = self.text
+
+
+def test_strings_between_in_process_models(tmp_path: Path) -> None:
+    model = "test_master_edges:Labeller"
+    data = {"system": {"name": "labels", "step": 0.1, "stop_time": 0.5},
+            "components": {"a": {"model": model, "parameters": {"prefix": "a, said \"x\""}},
+                           "b": {"model": model}},
+            "connections": [{"from": "a.label", "to": "b.text"}],
+            "outputs": {"signals": ["a.label", "b.heard"]}}
+    rows = read_results(run_system(parse_system(data), tmp_path, mode="in-process").csv)[0]
+    expected = [f'a, said "x" {k}' for k in range(6)]
+    assert list(rows["a.label"]) == expected
+    assert list(rows["b.heard"]) == [""] + expected[1:]  # Gauss–Seidel: a's label of the step
