@@ -252,64 +252,135 @@ def _mark_interrupted(out_dir: Path) -> None:
         manifest.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
 
-def _finished(futures: dict[Any, Case], start: float, total: int,
-              ran_ids: list[str]) -> Iterator[Any]:
-    """The futures as they finish (polled); on SIGINT/SIGTERM, noted by the master's handler,
-    a SimulationInterrupted within a tenth of a second."""
-    pending = list(futures)
-    while pending:
-        if interrupts.requested():
-            raise SimulationInterrupted(_time.perf_counter() - start, "sweep",
-                                        f" of wall time, after {len(ran_ids)} of {total} runs "
-                                        "(the table has every finished run)")
-        done = [future for future in pending if future.done()]
-        if not done:
-            _time.sleep(0.1)
-            continue
-        finished = {id(future) for future in done}
-        pending = [future for future in pending if id(future) not in finished]
-        yield from done
+#: Runs in flight per worker thread: enough that no worker waits for its next run, few enough
+#: that the scheduler's graph and the client's futures stay the size of the cluster, not of the
+#: sweep, and that a lost worker holds at most its run in flight and one queued.
+WINDOW_PER_THREAD = 2
+_WINDOW_REFRESH_S = 5.0  # how often the window follows a cluster that grows or shrinks
+
+
+class _Window:
+    """The size of the submission window, from the cluster's threads (refreshed now and then)."""
+
+    def __init__(self, client: Any) -> None:
+        self.client = client
+        self.checked = -math.inf
+        self.size = 2
+
+    def __call__(self) -> int:
+        now = _time.monotonic()
+        if now - self.checked > _WINDOW_REFRESH_S:
+            self.checked = now
+            threads = sum(self.client.nthreads().values())
+            self.size = max(2, WINDOW_PER_THREAD * threads)
+        return self.size
+
+
+class _Progress:
+    """A tqdm bar with runs per minute and the estimated end (UTC clock time)."""
+
+    def __init__(self, total: int, name: str, enabled: bool) -> None:
+        self.start = _time.perf_counter()
+        self.total, self.done, self.failed = total, 0, 0
+        self.bar = tqdm(total=total, unit="run", desc=name, disable=not enabled, file=sys.stderr,
+                        bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]")
+
+    def update(self, ok: bool) -> None:
+        self.done += 1
+        self.failed += not ok
+        self.bar.update(1)
+        if self.bar.disable:
+            return
+        rate = self.done / max(_time.perf_counter() - self.start, 1e-9)
+        left = (self.total - self.done) / rate
+        end = _time.strftime("%H:%M:%S", _time.gmtime(_time.time() + left))
+        failed = f", {self.failed} failed" if self.failed else ""
+        self.bar.set_postfix_str(f"{rate * 60:.1f} runs/min, ends ~{end} UTC{failed}",
+                                 refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _lost_run(case: Case, future: Any) -> dict[str, Any]:
+    """The row of a run whose task failed on the cluster (its worker died, twice)."""
+    try:
+        error: BaseException = future.exception()
+    except (Exception, asyncio.CancelledError) as cancelled:  # cancelled ones raise
+        error = cancelled
+    return {"run_id": case.run_id, **case.values, "status": "error",
+            "message": f"task failed on the cluster: {type(error).__name__}: {error}"}
+
+
+def _prepare_workers(client: Any, spec: SweepSpec, fmu_dir: Path | None) -> SystemSpec:
+    """FMUs shipped, what the workers must see checked on each, workers warmed; returns the
+    system to send with every run."""
+    from ccpp_cosim.sweep import workers
+
+    system = workers.ship_fmus(client, spec.system, spec.mode, fmu_dir)
+    problem = workers.check_workers(client, workers.needed_on_workers(system, spec.mode))
+    if problem is not None:
+        raise SweepFileError(spec.path, "system", problem)
+    workers.warm_up(client, system, spec.mode)
+    return system
 
 
 def _submit_all(client: Any, spec: SweepSpec, todo: list[Case], out_dir: Path,
                 table: ResultTable, ran_ids: list[str], keep: Keep, progress: bool,
                 fmu_dir: Path | None, start: float) -> int:
+    """Stream the runs through the cluster: at most a window of them submitted, each row
+    written and its future released as it finishes, so that nothing finished lives only on
+    a worker (a lost worker costs its run in flight, which Dask runs elsewhere)."""
+    from distributed import as_completed
+
+    from ccpp_cosim.sweep.workers import run_on_worker, write_run_folder
 
     # The system goes with every task rather than scattered once: a scattered copy dies with
     # the workers that hold it (a run that crashes two workers would cancel every run after it).
-    system = spec.system
+    system = _prepare_workers(client, spec, fmu_dir)
     batch = uuid.uuid4().hex[:8]  # task keys unique to this call, on a shared scheduler too
-    futures = {}
-    for case in todo:
-        future = client.submit(execute_run, system, case.values, case.run_id, spec.mode,
-                               spec.figures, str(out_dir / "runs" / case.run_id),
-                               str(fmu_dir) if fmu_dir else None, keep,
-                               key=f"run-{case.run_id}-{batch}", pure=False)
-        futures[future] = case
-    failed = 0
-    bar = tqdm(total=len(todo), unit="run", desc=spec.name, disable=not progress,
-               file=sys.stderr)
+    upcoming = iter(todo)
+    in_flight: dict[Any, Case] = {}
+    finished = as_completed()
+    window = _Window(client)
+
+    def top_up() -> None:
+        while len(in_flight) < window():
+            case = next(upcoming, None)
+            if case is None:
+                return
+            future = client.submit(run_on_worker, system, case.values, case.run_id, spec.mode,
+                                   spec.figures, keep, key=f"run-{case.run_id}-{batch}",
+                                   pure=False)
+            in_flight[future] = case
+            finished.add(future)
+
+    bar = _Progress(len(todo), spec.name, progress)
     try:
-        for future in _finished(futures, start, len(todo), ran_ids):
-            case = futures[future]
-            if future.status == "finished":
-                row = future.result()
-            else:  # the worker died or the task was lost: this run's row says so
-                try:
-                    error: BaseException = future.exception()
-                except (Exception, asyncio.CancelledError) as cancelled:  # cancelled ones raise
-                    error = cancelled
-                row = {"run_id": case.run_id, **case.values, "status": "error",
-                       "message": f"task failed on the cluster: {type(error).__name__}: {error}"}
-            table.append(row)
-            ran_ids.append(case.run_id)
-            if row["status"] != "ok":
-                failed += 1
-                bar.set_postfix(failed=failed)
-            bar.update(1)
+        top_up()
+        while in_flight:
+            if interrupts.requested():
+                raise SimulationInterrupted(_time.perf_counter() - start, "sweep",
+                                            f" of wall time, after {len(ran_ids)} of "
+                                            f"{len(todo)} runs (the table has every finished run)")
+            done = finished.next_batch(block=False)
+            if not done:
+                _time.sleep(0.05)
+                continue
+            for future in done:
+                case = in_flight.pop(future)
+                row = future.result() if future.status == "finished" else _lost_run(case, future)
+                future.release()
+                files = row.pop("_files", None)
+                if files is not None:
+                    write_run_folder(out_dir / "runs" / case.run_id, files)
+                table.append(row)
+                ran_ids.append(case.run_id)
+                bar.update(row["status"] == "ok")
+            top_up()
     except BaseException:
-        client.cancel(list(futures))
+        client.cancel(list(in_flight))
         raise
     finally:
         bar.close()
-    return failed
+    return bar.failed
