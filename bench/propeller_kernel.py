@@ -61,12 +61,13 @@ def main() -> None:
         for omega in speeds:
             _sum_revolution(omega, V_AXIAL, COLLECTIVE, CYCLIC1, CYCLIC2, rotor.azimuth_grid,
                             rotor.r, rotor.chord_at, rotor.twist_at, rotor.radius, eq.v_b,
-                            x0, x1, *fluid)
+                            x0, x1, *fluid, rotor.rake_factors)
 
     def blades(speeds):
         for omega in speeds:
             _sum_blades(omega, V_AXIAL, azimuth, pitch, rotor.r, rotor.chord_at,
-                        rotor.twist_at, rotor.radius, eq.v_b, x0, x1, *fluid)
+                        rotor.twist_at, rotor.radius, eq.v_b, x0, x1, *fluid,
+                        rotor.rake_factors)
 
     def stations(speeds):
         phi = eq.phi

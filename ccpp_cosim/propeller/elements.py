@@ -16,6 +16,18 @@ e_r = cos ψ e_y + sin ψ e_z and e_t = −sin ψ e_y + cos ψ e_z, the in-plane
     moment_y = Σ r f_x sin ψ dr,   moment_z = −Σ r f_x cos ψ dr,   power = torque · Ω.
 
 Radial forces are neglected (no radial flow in blade-element theory).
+
+Rake ε (the blade's generator line tilted aft by ε, ITTC's rake angle: the section at radius r
+sits at x = −r tan ε): each section's force normal to the span, f_x above, acts along
+n = cos ε e_x + sin ε e_r at r e_r − r tan ε e_x. So, to first order in ε (the section sees the
+same flow; its span dr/cos ε against the normal velocity U cos ε, second order, is left out),
+
+    thrust = cos ε Σ f_x dr,    force_y/z gain sin ε Σ f_x dr (cos ψ, sin ψ),
+    hub moment = Σ [−(r/cos ε) f_x e_t + r tan ε f_t e_r] dr,
+
+i.e. rake turns part of each blade's thrust outward, and a once-per-revolution unbalance of the
+blade thrusts (cyclic) becomes a side force towards the most loaded blade. With ε = 0 (the
+presets) every sum is the unraked one bit for bit.
 """
 
 from __future__ import annotations
@@ -54,10 +66,11 @@ def _add_blade(sums: np.ndarray, omega: float, v_axial: float, cos_psi: float, s
                blade_pitch: float, r: np.ndarray, chord: np.ndarray, twist: np.ndarray,
                radius: float, v_axisymmetric: np.ndarray, v_cos: float, v_sin: float,
                density: float, viscosity: float, speed_of_sound: float,
-               airfoil: np.ndarray) -> None:
+               airfoil: np.ndarray, rake: np.ndarray) -> None:
     """Add one blade position's (f_x, −f_t sin ψ, f_t cos ψ, −r f_t, r f_x sin ψ, −r f_x cos ψ),
     summed over the stations, to ``sums`` [N/m, N] (each section as by
-    :func:`ccpp_cosim.propeller.sections.section_forces`, bit for bit)."""
+    :func:`ccpp_cosim.propeller.sections.section_forces`, bit for bit); ``rake`` = (cos ε,
+    sin ε) resolves them for a raked blade (module docstring; (1, 0): unraked)."""
     harmonic = (v_cos * cos_psi + v_sin * sin_psi) / radius
     forward, speed = omega >= 0.0, abs(omega)
     density_per_viscosity, inverse_sound_speed, half_density = fluid_factors(
@@ -72,25 +85,38 @@ def _add_blade(sums: np.ndarray, omega: float, v_axial: float, cos_psi: float, s
         ft_sum += f_t
         fx_moment += r[k] * f_x
         ft_moment += r[k] * f_t
-    sums[0] += fx_sum
-    sums[1] -= ft_sum * sin_psi
-    sums[2] += ft_sum * cos_psi
+    if rake[1] == 0.0:
+        sums[0] += fx_sum
+        sums[1] -= ft_sum * sin_psi
+        sums[2] += ft_sum * cos_psi
+        sums[3] -= ft_moment
+        sums[4] += fx_moment * sin_psi
+        sums[5] -= fx_moment * cos_psi
+        return
+    cos_rake, sin_rake = rake[0], rake[1]
+    radial = sin_rake * fx_sum                       # outward: the tilted normal force
+    tangential_moment = fx_moment / cos_rake         # −(r/cos ε) f_x along e_t
+    radial_moment = sin_rake / cos_rake * ft_moment  # r tan ε f_t along e_r
+    sums[0] += cos_rake * fx_sum
+    sums[1] += radial * cos_psi - ft_sum * sin_psi
+    sums[2] += radial * sin_psi + ft_sum * cos_psi
     sums[3] -= ft_moment
-    sums[4] += fx_moment * sin_psi
-    sums[5] -= fx_moment * cos_psi
+    sums[4] += tangential_moment * sin_psi + radial_moment * cos_psi
+    sums[5] += radial_moment * sin_psi - tangential_moment * cos_psi
 
 
 @njit(cache=True)
 def _sum_blades(omega: float, v_axial: float, azimuth: np.ndarray, blade_pitch: np.ndarray,
                 r: np.ndarray, chord: np.ndarray, twist: np.ndarray, radius: float,
                 v_axisymmetric: np.ndarray, v_cos: float, v_sin: float, density: float,
-                viscosity: float, speed_of_sound: float, airfoil: np.ndarray) -> np.ndarray:
+                viscosity: float, speed_of_sound: float, airfoil: np.ndarray,
+                rake: np.ndarray) -> np.ndarray:
     """Sums of :func:`_add_blade` over blades at ``azimuth`` with pitch ``blade_pitch``."""
     sums = np.zeros(6)
     for i in range(azimuth.size):
         _add_blade(sums, omega, v_axial, math.cos(azimuth[i]), math.sin(azimuth[i]),
                    blade_pitch[i], r, chord, twist, radius, v_axisymmetric, v_cos, v_sin,
-                   density, viscosity, speed_of_sound, airfoil)
+                   density, viscosity, speed_of_sound, airfoil, rake)
     return sums
 
 
@@ -99,14 +125,15 @@ def _sum_revolution(omega: float, v_axial: float, collective: float, cyclic1: fl
                     cyclic2: float, azimuth: np.ndarray, r: np.ndarray, chord: np.ndarray,
                     twist: np.ndarray, radius: float, v_axisymmetric: np.ndarray, v_cos: float,
                     v_sin: float, density: float, viscosity: float, speed_of_sound: float,
-                    airfoil: np.ndarray) -> np.ndarray:
+                    airfoil: np.ndarray, rake: np.ndarray) -> np.ndarray:
     """Sums of :func:`_add_blade` over blade positions ``azimuth`` with eq. (1) pitch."""
     sums = np.zeros(6)
     for i in range(azimuth.size):
         cos_psi, sin_psi = math.cos(azimuth[i]), math.sin(azimuth[i])
         _add_blade(sums, omega, v_axial, cos_psi, sin_psi,
                    collective + cyclic1 * cos_psi + cyclic2 * sin_psi, r, chord, twist, radius,
-                   v_axisymmetric, v_cos, v_sin, density, viscosity, speed_of_sound, airfoil)
+                   v_axisymmetric, v_cos, v_sin, density, viscosity, speed_of_sound, airfoil,
+                   rake)
     return sums
 
 
@@ -125,7 +152,7 @@ def summed_loads(rotor: Rotor, omega: float, v_axial: float, azimuth: np.ndarray
                        np.ascontiguousarray(blade_pitch, dtype=float), rotor.r, rotor.chord_at,
                        rotor.twist_at, rotor.radius, inflow.axisymmetric, float(inflow.v_cos),
                        float(inflow.v_sin), medium.density, medium.viscosity,
-                       medium.speed_of_sound, rotor.airfoil_params)
+                       medium.speed_of_sound, rotor.airfoil_params, rotor.rake_factors)
     return _loads(rotor, sums, weight, float(omega))
 
 
@@ -138,5 +165,6 @@ def revolution_loads(rotor: Rotor, omega: float, v_axial: float, collective: flo
                            float(cyclic2), rotor.azimuth_grid, rotor.r, rotor.chord_at,
                            rotor.twist_at, rotor.radius, inflow.axisymmetric,
                            float(inflow.v_cos), float(inflow.v_sin), medium.density,
-                           medium.viscosity, medium.speed_of_sound, rotor.airfoil_params)
+                           medium.viscosity, medium.speed_of_sound, rotor.airfoil_params,
+                           rotor.rake_factors)
     return _loads(rotor, sums, rotor.n_blades / rotor.n_azimuth, float(omega))

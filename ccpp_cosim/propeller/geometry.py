@@ -10,6 +10,12 @@ Axes and angles used by the whole propeller package (hull-fixed frame):
 * Blade pitch θ is the section's geometric pitch at the pitch reference station, measured from the
   plane of rotation, positive for forward thrust at positive ω. The local pitch at radius r is
   θ + twist(r) − twist(r_ref).
+* Rake ε: the blade's generator line tilted aft (towards −x) by ε, ITTC's rake angle; the
+  section at radius r sits at x = −r tan ε. Positive rake turns each blade's thrust outward by ε
+  (:mod:`ccpp_cosim.propeller.elements`). Skew (the sections displaced round the disc) is not
+  modelled: blade pitch turns the whole blade, so a skewed section sees the same pitch at an
+  azimuth a few degrees off, which shifts the phase of the once-per-revolution loads by the
+  skew of the loaded sections and changes nothing of the revolution average at zero cyclic.
 """
 
 from __future__ import annotations
@@ -62,7 +68,8 @@ class Rotor:
     blade pitch is defined; ``airfoil`` the section; ``medium`` the fluid; ``n_stations`` radial
     blade elements per blade (≥ 20, equal widths, evaluated at their midpoints); ``n_azimuth``
     azimuth points of the revolution average (a multiple of 4, ≥ 8); ``tip_loss`` Prandtl's tip
-    factor on or off. Construction checks everything and raises ModelError on bad values.
+    factor on or off; ``rake`` ε [rad], positive aft (|ε| ≤ 30°). Construction checks
+    everything and raises ModelError on bad values.
     """
 
     name: str
@@ -77,6 +84,7 @@ class Rotor:
     n_stations: int = 24
     n_azimuth: int = 16
     tip_loss: bool = True
+    rake: float = 0.0
     # Derived arrays (per station), filled in by __post_init__.
     r: np.ndarray = field(init=False, repr=False, compare=False)
     dr: float = field(init=False, repr=False, compare=False)
@@ -84,6 +92,7 @@ class Rotor:
     twist_at: np.ndarray = field(init=False, repr=False, compare=False)
     airfoil_params: np.ndarray = field(init=False, repr=False, compare=False)
     azimuth_grid: np.ndarray = field(init=False, repr=False, compare=False)
+    rake_factors: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.n_blades, bool) or not isinstance(self.n_blades, int) \
@@ -103,6 +112,11 @@ class Rotor:
         if isinstance(self.n_azimuth, bool) or not isinstance(self.n_azimuth, int) \
                 or self.n_azimuth < 8 or self.n_azimuth % 4:
             raise ModelError(f"n_azimuth = {self.n_azimuth!r} must be a multiple of 4, ≥ 8")
+        rake = _finite("rake", self.rake)
+        if abs(rake) > math.radians(30.0):
+            raise ModelError(f"rake = {math.degrees(rake):.6g} deg must lie within ±30 deg "
+                             "(the first-order rake model, elements module)")
+        object.__setattr__(self, "rake_factors", np.array([math.cos(rake), math.sin(rake)]))
         ref = _finite("pitch_ref_station", self.pitch_ref_station)
         if not hub / radius <= ref <= 1.0:
             raise ModelError(f"pitch_ref_station = {ref!r} must lie on the blade, in "
@@ -164,7 +178,10 @@ def underwater_ccpp() -> Rotor:
     forward and reverse thrust alike and cyclic runs every section through negative α; pitch
     referenced at 0.7 R (the marine convention). At 430 rpm and 20° collective in hover it gives
     47 N of thrust for 1.0 N·m of torque (≈ 1.3 A at the paper motor's kt = 0.8 N·m/A), a few
-    hundred rpm being what that motor (ke = 0.8 V·s/rad) reaches on a 24–48 V bus.
+    hundred rpm being what that motor (ke = 0.8 V·s/rad) reaches on a 24–48 V bus. Rake 0: the
+    paper names rake as a source of side thrust (§3) but gives no angle; with none the reference
+    results stay those of the unraked blade, and the propeller's ``rake`` parameter sets one
+    (docs/open-water.md shows what 10° changes).
     """
     return Rotor("underwater CCPP", n_blades=4, radius=0.125, hub_radius=0.045, chord=0.04,
                  twist=0.0, pitch_ref_station=0.7, airfoil=symmetric_naca0009(),

@@ -107,6 +107,7 @@ class Propeller(Model):
         integer("azimuth_points", "parameter", 16, "azimuth points of the revolution average "
                 "(multiple of 4)"),
         boolean("tip_loss", "parameter", True, "Prandtl tip loss"),
+        real("rake", "parameter", 0.0, "deg", "blade rake angle, positive aft (the presets: 0)"),
         integer("inflow_model", "parameter", 0, "inflow: 0 steady, 1 dynamic Pitt-Peters"),
         integer("pitch_input", "parameter", 1,
                 "0: blade_pitch_1..N inputs, 1: collective/cyclic1/cyclic2 inputs"),
@@ -148,8 +149,10 @@ class Propeller(Model):
             overrides[name] = value if value > 0 else getattr(medium, name)
         if any(getattr(self, n) > 0 for n in overrides):
             medium = Medium(f"{medium.name} (modified)", **overrides)
+        self.require_finite(["rake"])
         return base.with_changes(airfoil=airfoil, medium=medium, n_stations=self.stations,
-                                 n_azimuth=self.azimuth_points, tip_loss=self.tip_loss)
+                                 n_azimuth=self.azimuth_points, tip_loss=self.tip_loss,
+                                 rake=math.radians(self.rake))
 
     def initialize(self, start_time: float) -> None:
         self.require_non_negative("resolve_tolerance")

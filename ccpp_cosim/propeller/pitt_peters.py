@@ -205,13 +205,14 @@ def _revolution_forcing(x0: float, x1: float, omega: float, v_axial: float, coll
                         cyclic1: float, cyclic2: float, azimuth: np.ndarray, r: np.ndarray,
                         chord: np.ndarray, twist: np.ndarray, radius: float, v_b: np.ndarray,
                         density: float, viscosity: float, speed_of_sound: float,
-                        airfoil: np.ndarray, load_scale: float, moment_scale: float) -> tuple:
+                        airfoil: np.ndarray, load_scale: float, moment_scale: float,
+                        rake: np.ndarray) -> tuple:
     """Revolution-averaged loads (thrust … moment_z) at harmonic inflow (x0, x1) and the
     normalised forcing there: the arithmetic of :func:`steady_harmonics` with
     :func:`ccpp_cosim.propeller.elements.revolution_loads`, operation for operation."""
     loads = load_scale * _sum_revolution(omega, v_axial, collective, cyclic1, cyclic2, azimuth,
                                          r, chord, twist, radius, v_b, x0, x1, density,
-                                         viscosity, speed_of_sound, airfoil)
+                                         viscosity, speed_of_sound, airfoil, rake)
     return loads, -loads[5] / moment_scale, loads[4] / moment_scale
 
 
@@ -224,12 +225,12 @@ def _steady_harmonics_revolution(omega: float, v_axial: float, collective: float
                                  load_scale: float, moment_scale: float, mass_flow_gain: float,
                                  amplitude_gain: float, has_guess: bool, guess: Pair,
                                  has_jacobian: bool, jacobian: Matrix2,
-                                 fd_floor: float) -> tuple:
+                                 fd_floor: float, rake: np.ndarray) -> tuple:
     """:func:`steady_harmonics` for the revolution average, compiled. ``guess`` (v_cos, v_sin)
     and ``jacobian`` (a11, a12, a21, a22) are used when their flags say so. Returns
     (v_cos, v_sin, loads (6), forcing jacobian (4))."""
     args = (omega, v_axial, collective, cyclic1, cyclic2, azimuth, r, chord, twist, radius,
-            v_b, density, viscosity, speed_of_sound, airfoil, load_scale, moment_scale)
+            v_b, density, viscosity, speed_of_sound, airfoil, load_scale, moment_scale, rake)
     x0, x1 = (guess[0], guess[1]) if has_guess else (0.0, 0.0)
     loads, f0, f1 = _revolution_forcing(x0, x1, *args)
     jac = jacobian
@@ -281,7 +282,7 @@ def steady_harmonics_revolution(rotor: Rotor, omega: float, v_axial: float, coll
         rotor.medium.density * math.pi * rotor.radius ** 3, mass_flow_gain, amplitude_gain,
         guess is not None, _NO_PAIR if guess is None else (float(guess[0]), float(guess[1])),
         jacobian is not None, _NO_MATRIX if jacobian is None else tuple(map(float, jacobian)),
-        1e-3 * rotor.radius)
+        1e-3 * rotor.radius, rotor.rake_factors)
     thrust, force_y, force_z, torque, moment_y, moment_z = loads.tolist()
     return HarmonicSolution((x0, x1), Loads(thrust, force_y, force_z, torque, moment_y,
                                             moment_z, torque * float(omega)), jac)
