@@ -93,8 +93,9 @@ PACKAGES: dict[str, Package] = {
     "master": Package(
         modules=("ccpp_cosim/master/graph.py", "ccpp_cosim/master/runner.py",
                  f"ccpp_cosim/master/components.py::{EXCHANGE}"),
-        tests=("tests/test_pins_master.py", "tests/test_master.py", "tests/test_properties_master.py"),
-        sample=60),
+        tests=("tests/test_pins_master.py", "tests/test_master.py", "tests/test_properties_master.py",
+               "tests/test_master_edges.py"),
+        sample=80),
     "controller": Package(
         modules=("ccpp_cosim/controller/pid.py", "ccpp_cosim/controller/speed_loop.py",
                  "ccpp_cosim/controller/pitch_loop.py"),
@@ -135,6 +136,26 @@ def _definition_lines(path: Path, names: set[str]) -> list[tuple[int, int]]:
     if missing:
         raise MutationRunError(f"{path.name} has no definition named {', '.join(sorted(missing))}")
     return [found[name] for name in sorted(names)]
+
+
+def annotation_spans(path: Path) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """(start, end) (line, column) of every type annotation in one file. The mutated modules use
+    ``from __future__ import annotations``: annotations are never evaluated, so a mutant inside
+    one (``int | None`` to ``int % None``) cannot change anything."""
+    spans = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        found = []
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            arguments = node.args
+            found = [a.annotation for a in (*arguments.posonlyargs, *arguments.args,
+                                            *arguments.kwonlyargs, arguments.vararg,
+                                            arguments.kwarg) if a is not None]
+            found.append(node.returns)
+        elif isinstance(node, ast.AnnAssign):
+            found = [node.annotation]
+        spans += [((a.lineno, a.col_offset), (a.end_lineno, a.end_col_offset))
+                  for a in found if a is not None]
+    return spans
 
 
 def module_selection(package: Package, root: Path) -> dict[str, list[tuple[int, int]] | None]:
@@ -189,16 +210,21 @@ def initialise(name: str, package: Package, session: Path, root: Path, sample: i
     with use_db(str(session), WorkDB.Mode.create) as db:
         init([Path(path) for path in selection], db, {})
         items = ordered(list(db.pending_work_items))
-        skipped: dict[str, list[str]] = {"excluded operator": [], "outside the selected definitions": []}
+        skipped: dict[str, list[str]] = {"excluded operator": [], "outside the selected definitions": [],
+                                         "inside a type annotation": []}
+        annotations = {path: annotation_spans(root / path) for path in selection}
         candidates = []
         for item in items:
             mutation = item.mutations[0]
             ranges = selection[str(mutation.module_path)]
             line = mutation.start_pos[0]
+            position = tuple(mutation.start_pos)
             if excluded.match(mutation.operator_name):
                 skipped["excluded operator"].append(item.job_id)
             elif ranges is not None and not any(first <= line <= last for first, last in ranges):
                 skipped["outside the selected definitions"].append(item.job_id)
+            elif any(start <= position < end for start, end in annotations[str(mutation.module_path)]):
+                skipped["inside a type annotation"].append(item.job_id)
             else:
                 candidates.append(item.job_id)
         # A seeded shuffle: any prefix of the run order is itself a random sample, so a run cut
@@ -249,10 +275,9 @@ def run_package(name: str, package: Package, args: argparse.Namespace, out: Path
         meta = json.loads(meta_path.read_text())
         source = meta.get("source", "working tree")
         if source != "working tree":
-            # the session's own source; survivors are checked against the working tree's pins
-            say(f"[{name}] copying the session's {source}"
-                + (" with the working tree's tests/test_pins_*.py" if args.survivors else ""))
-            copy_repository(root, source, pins_from_working_tree=args.survivors)
+            # the session's own source, with the working tree's pins (the tests a review adds)
+            say(f"[{name}] copying the session's {source} with the working tree's tests/test_pins_*.py")
+            copy_repository(root, source, pins_from_working_tree=True)
             command = test_command(package, root)
         now = source_hash(root, list(module_selection(package, root)))
         if meta["source_hash"] != now:

@@ -62,26 +62,38 @@ def test_identity_with_a_firmware_length_byte_past_the_end_is_refused() -> None:
         Identity.unpack(bytes(payload))
 
 
+def spec_range(field: str) -> tuple[int, int]:
+    """(min, max) wire counts of a COMMAND field from PROTOCOL.md: its limits table
+    (``| `field` | min | max | …``) or, in the spec's earlier form, the field's prose range."""
+    row = re.search(rf"^\| `{field}` \| (-?\d+) \| (-?\d+) \|", SPEC, re.MULTILINE)
+    if row:
+        return int(row.group(1)), int(row.group(2))
+    prose = re.search(rf"`{field} u\d+(?: × 3)?` \((-?[\d ]+)–([\d ]+)\)", SPEC)
+    return int(prose.group(1).replace(" ", "")), int(prose.group(2).replace(" ", ""))
+
+
 def test_command_accepts_the_spec_full_scale_and_refuses_beyond() -> None:
-    """PROTOCOL.md: v_ref_mv 0–10000, pulse_rate_mpps 0–100 000 000."""
-    top = Command.from_si(10.0, True, 1, (100_000.0, 0.0, 100_000.0), (1, 0, -1), 1, 1e-6)
-    assert top.v_ref_mv == 10_000 and top.pulse_rate_mpps == (100_000_000, 0, 100_000_000)
+    v_top = spec_range("v_ref_mv")[1]
+    rate_top = spec_range("pulse_rate_mpps")[1]
+    rate = rate_top * 1e-3                               # pulse/s at 0.001 pulse/s per count
+    top = Command.from_si(v_top * 1e-3, True, 1, (rate, 0.0, rate), (1, 0, -1), 1, 1e-6)
+    assert top.v_ref_mv == v_top and top.pulse_rate_mpps == (rate_top, 0, rate_top)
     assert top.dt_us == 1
     with pytest.raises(ProtocolError, match="pulse_rate_3"):
-        Command.from_si(1.0, True, 1, (0.0, 0.0, 100_000.001), (0, 0, 0), 1, 0.01)
+        Command.from_si(1.0, True, 1, (0.0, 0.0, rate + 0.001), (0, 0, 0), 1, 0.01)
     with pytest.raises(ProtocolError, match="dt"):
         Command.from_si(1.0, True, 1, (0.0, 0.0, 0.0), (0, 0, 0), 1, 0.0)
 
 
 def test_command_round_trip_keeps_every_field_and_its_si_value() -> None:
-    command = Command.from_si(3.217, False, -1, (1.5, 0.0, 99_999.999), (1, -1, 0), 2**32 + 3,
-                              0.0025)
+    rates = (1.5, 0.0, spec_range("pulse_rate_mpps")[1] * 1e-3 - 0.001)
+    command = Command.from_si(3.217, False, -1, rates, (1, -1, 0), 2**32 + 3, 0.0025)
     back = Command.unpack(command.pack())
     assert back == command
     assert back.enable is False and back.direction == -1
     assert back.step == 3                                # u32 on the wire: the index mod 2^32
     assert back.v_ref == pytest.approx(3.217, abs=1e-12)
-    assert back.pulse_rates == pytest.approx((1.5, 0.0, 99_999.999), abs=1e-9)
+    assert back.pulse_rates == pytest.approx(rates, abs=1e-9)
     assert back.dt == pytest.approx(0.0025, abs=1e-15)
     on = Command.from_si(0.0, True, 1, (0, 0, 0), (0, 0, 0), 0, 1e-3).pack()
     assert Command.unpack(on).enable is True
