@@ -3,7 +3,9 @@
 Prints measured and computed thrust side by side, the ratios T20/T15 and T15/T10 and the fitted
 rpm exponent per pitch, and plots both. Nothing is fitted: the preset is the thesis' geometry
 (7 in, 2 blades, 20 mm chord, Table 3.3 section, air) with steady inflow, as documented in
-``ccpp_cosim.propeller.geometry.thesis_bench``.
+``ccpp_cosim.propeller.geometry.thesis_bench``; it is computed with each section polar: the
+preset's (thesis Table 3.3 in QPROP's model) and the Reynolds-dependent NACA 0009 table from
+NeuralFoil (``ccpp_cosim.propeller.airfoil.neuralfoil_naca0009``, scripts/naca0009_polar.py).
 
     python scripts/propeller_table35.py [out_dir] [--readme-figure]
 
@@ -20,10 +22,18 @@ from pathlib import Path
 import numpy as np
 
 from ccpp_cosim.propeller import geometry, loads
+from ccpp_cosim.propeller.airfoil import neuralfoil_naca0009
 from ccpp_cosim.propeller.thesis_table import LIFT_N as MEASURED
 from ccpp_cosim.propeller.thesis_table import PITCH_DEG, RPM
 
 README_FIGURE = Path(__file__).resolve().parents[1] / "fmus" / "propeller" / "propeller_table35.png"
+
+
+def polars() -> dict[str, geometry.Rotor]:
+    """The thesis bench with each section polar, by label."""
+    bench = geometry.thesis_bench()
+    return {"Table 3.3 (QPROP)": bench,
+            "NeuralFoil NACA 0009": bench.with_changes(airfoil=neuralfoil_naca0009())}
 
 
 def computed_table(rotor: geometry.Rotor) -> np.ndarray:
@@ -43,8 +53,8 @@ def rpm_exponent(thrust: np.ndarray) -> np.ndarray:
     return np.array(exponents)
 
 
-def report(measured: np.ndarray, computed: np.ndarray) -> str:
-    lines = ["Thrust [N]: measured (thesis Table 3.5) | computed (thesis_bench preset) | ratio",
+def report(measured: np.ndarray, computed: np.ndarray, label: str = "thesis_bench preset") -> str:
+    lines = [f"Thrust [N]: measured (thesis Table 3.5) | computed ({label}) | ratio",
              "rpm    " + "".join(f"{f'{p:.0f} deg':>27}" for p in PITCH_DEG)]
     for i, n in enumerate(RPM):
         cells = []
@@ -67,30 +77,36 @@ def report(measured: np.ndarray, computed: np.ndarray) -> str:
     return "\n".join(lines)
 
 
-def plot(measured: np.ndarray, computed: np.ndarray, paths: list[Path]) -> None:
+def plot(measured: np.ndarray, computed: dict[str, np.ndarray], paths: list[Path]) -> None:
+    """Thrust against rpm per pitch and against pitch at three speeds: the measurements as
+    points, each polar's computation as lines (solid, dashed, …)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.8))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    styles = ("-", "--", ":")
     for j, p in enumerate(PITCH_DEG):
         left.plot(RPM, measured[:, j], "o", color=colours[j], label=f"{p:.0f}° measured")
-        left.plot(RPM, computed[:, j], "-", color=colours[j], label=f"{p:.0f}° computed")
+        for style, (label, table) in zip(styles, computed.items()):
+            left.plot(RPM, table[:, j], style, color=colours[j],
+                      label=f"{p:.0f}° {label}" if j == 0 or style == "-" else None)
     left.set_xlabel("shaft speed [rpm]")
     left.set_ylabel("thrust [N]")
     left.set_title("Thesis Table 3.5 vs blade-element model")
-    left.legend(fontsize=7, ncol=2)
+    left.legend(fontsize=6, ncol=2)
     left.grid(alpha=0.3)
     for i in (1, 4, 7):
-        right.plot(PITCH_DEG, measured[i], "o--", color=colours[i % len(colours)],
-                   label=f"{RPM[i]:.0f} rpm measured")
-        right.plot(PITCH_DEG, computed[i], "-", color=colours[i % len(colours)],
-                   label=f"{RPM[i]:.0f} rpm computed")
+        colour = colours[i % len(colours)]
+        right.plot(PITCH_DEG, measured[i], "o", color=colour, label=f"{RPM[i]:.0f} rpm measured")
+        for style, (label, table) in zip(styles, computed.items()):
+            right.plot(PITCH_DEG, table[i], style, color=colour,
+                       label=f"{RPM[i]:.0f} rpm {label}")
     right.set_xlabel("blade pitch [deg]")
     right.set_ylabel("thrust [N]")
     right.set_title("thrust against pitch (stall plateau measured at 15–20°)")
-    right.legend(fontsize=7)
+    right.legend(fontsize=6)
     right.grid(alpha=0.3)
     fig.tight_layout()
     for path in paths:
@@ -99,14 +115,21 @@ def plot(measured: np.ndarray, computed: np.ndarray, paths: list[Path]) -> None:
     plt.close(fig)
 
 
+def comparison() -> dict[str, np.ndarray]:
+    """The computed table with each polar (:func:`polars`), by label."""
+    return {label: computed_table(rotor) for label, rotor in polars().items()}
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("out_dir", nargs="?", default="out", type=Path)
     parser.add_argument("--readme-figure", action="store_true",
                         help=f"also write {README_FIGURE}")
     args = parser.parse_args(argv)
-    computed = computed_table(geometry.thesis_bench())
-    print(report(MEASURED, computed))
+    computed = comparison()
+    for label, table in computed.items():
+        print(report(MEASURED, table, label))
+        print()
     paths = [args.out_dir / "propeller_table35.png"]
     if args.readme_figure:
         paths.append(README_FIGURE)

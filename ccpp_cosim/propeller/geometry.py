@@ -27,7 +27,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ccpp_cosim.model import ModelError
-from ccpp_cosim.propeller.airfoil import QpropAirfoil, symmetric_naca0009, thesis_naca0009
+from ccpp_cosim.propeller.airfoil import (QpropAirfoil, TableAirfoil, symmetric_naca0009,
+                                          thesis_naca0009)
 from ccpp_cosim.propeller.medium import Medium, air, sea_water
 
 #: A distribution along the blade: a constant, or a table of (r/R [1], value) pairs.
@@ -79,7 +80,7 @@ class Rotor:
     chord: Distribution
     twist: Distribution
     pitch_ref_station: float
-    airfoil: QpropAirfoil
+    airfoil: QpropAirfoil | TableAirfoil
     medium: Medium
     n_stations: int = 24
     n_azimuth: int = 16

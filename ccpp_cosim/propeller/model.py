@@ -44,7 +44,8 @@ import numpy as np
 from ccpp_cosim.model import Model, ModelError, boolean, integer, real
 from ccpp_cosim.propeller import loads as propeller_loads
 from ccpp_cosim.propeller import pitt_peters
-from ccpp_cosim.propeller.airfoil import symmetric_naca0009, thesis_naca0009
+from ccpp_cosim.propeller.airfoil import (neuralfoil_naca0009, symmetric_naca0009,
+                                          thesis_naca0009)
 from ccpp_cosim.propeller.elements import Loads, summed_loads
 from ccpp_cosim.propeller.geometry import PRESETS, Rotor
 from ccpp_cosim.propeller.inflow import InflowState
@@ -93,7 +94,8 @@ class Propeller(Model):
         real("cyclic2_used", "output", 0.0, "deg", "cyclic 2 of the averaged loads"),
         integer("rotor", "parameter", 0, "preset: 0 underwater CCPP, 1 thesis bench, 2 custom"),
         integer("airfoil", "parameter", 0,
-                "section: 0 the preset's, 1 thesis NACA 0009 (CLmin 0), 2 symmetric NACA 0009"),
+                "section: 0 the preset's, 1 thesis NACA 0009 (CLmin 0), 2 symmetric NACA 0009, "
+                "3 NACA 0009 NeuralFoil table (Re-dependent, stall)"),
         real("density", "parameter", 0.0, "kg/m3", "fluid density (0: the preset's medium)"),
         real("viscosity", "parameter", 0.0, "Pa.s", "dynamic viscosity (0: the preset's)"),
         real("speed_of_sound", "parameter", 0.0, "m/s", "speed of sound (0: the preset's)"),
@@ -130,7 +132,7 @@ class Propeller(Model):
     def build_rotor(self) -> Rotor:
         """The rotor the parameters describe (ModelError on bad values)."""
         preset = self._choice("rotor", range(3))
-        airfoil_choice = self._choice("airfoil", range(3))
+        airfoil_choice = self._choice("airfoil", range(4))
         base = PRESETS[0 if preset == 2 else preset]()
         if preset == 2:
             self.require_finite(["washout"])
@@ -139,7 +141,8 @@ class Propeller(Model):
                 hub_radius=self.hub_radius, chord=self.chord,
                 twist=((0.0, math.radians(self.washout)), (1.0, 0.0)),
                 pitch_ref_station=self.pitch_ref_station)
-        airfoil = {0: base.airfoil, 1: thesis_naca0009(), 2: symmetric_naca0009()}[airfoil_choice]
+        airfoil = {0: lambda: base.airfoil, 1: thesis_naca0009, 2: symmetric_naca0009,
+                   3: neuralfoil_naca0009}[airfoil_choice]()
         medium = base.medium
         overrides = {}
         for name in ("density", "viscosity", "speed_of_sound"):
