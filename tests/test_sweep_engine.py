@@ -19,7 +19,7 @@ from ccpp_cosim.cli import main
 from ccpp_cosim.master import parse_system, read_results, run_system
 from ccpp_cosim.model import Model, real
 from ccpp_cosim.sweep import SweepTableError, parse_sweep, read_table, run_sweep
-from ccpp_cosim.sweep.engine import dask_client
+from ccpp_cosim.sweep.engine import dask_client, execute_run
 from ccpp_cosim.sweep.plots import heat_map_grid, plot_sweep
 
 from conftest import LAG_WRAPPER, TESTS
@@ -139,6 +139,44 @@ def test_a_model_bug_in_one_run_is_a_row_not_a_crash(client: object, tmp_path: P
     assert list(table["status"]) == ["error", "ok"]
     assert "deliberate failure" in table["message"][0]
     assert table["y"][1] == pytest.approx(0.2)
+
+
+def test_a_reset_fmu_instance_runs_bit_identical_to_a_fresh_one(lag_fmu: Path,
+                                                                  tmp_path: Path) -> None:
+    """A worker's kept instance (fmi2Terminate + fmi2Reset after each run) gives the very
+    numbers of a fresh instance, including a parameter the previous run set and this one does
+    not (the reset must restore the FMU's own start value, K = 1)."""
+    from ccpp_cosim.sweep import workers
+
+    system = parse_system({"system": {"name": "lag", "step": 0.01, "stop_time": 0.5},
+                           "components": {"lag": {"fmu": str(lag_fmu), "start": {"u": 1.0}}}})
+    figures = parse_sweep({"parameters": {"lag.T": [0.1]},
+                           "figures": {"y": {"signal": "lag.y", "kind": "final"}}},
+                          system=system).figures
+    plain, changed = {"lag.T": 0.1}, {"lag.T": 0.3, "lag.K": 2.5}
+
+    def run(values: dict, name: str, warm: bool) -> dict[str, np.ndarray]:
+        row = execute_run(system, values, name, "fmu", figures, str(tmp_path / name), keep="all",
+                          warm=warm)
+        assert row["status"] == "ok", row["message"]
+        return read_results(tmp_path / name / "lag.csv")[0]
+
+    try:
+        warm = [run(plain, "warm-1", True), run(changed, "warm-2", True),
+                run(plain, "warm-3", True)]
+        kept = dict(workers._WARM)
+        assert len(kept) == 1 and next(iter(kept.values())).warm  # one instance, reused
+        assert workers.warm_components(system) == {"lag": next(iter(kept.values()))}
+    finally:
+        workers.release_warm_components()
+    fresh = [run(plain, "fresh-1", False), run(changed, "fresh-2", False)]
+    for reused, new in ((warm[0], fresh[0]), (warm[1], fresh[1]), (warm[2], fresh[0])):
+        assert reused.keys() == new.keys()
+        for name in new:
+            np.testing.assert_array_equal(reused[name], new[name], err_msg=name)
+    # and they are the runs asked for: K (1 - exp(-t/T)) sampled at the step ends
+    assert fresh[0]["lag.y"][-1] == pytest.approx(1 - math.exp(-5.0), rel=1e-9)
+    assert fresh[1]["lag.y"][-1] == pytest.approx(2.5 * (1 - math.exp(-0.5 / 0.3)), rel=1e-9)
 
 
 class CrashingModel(Model):

@@ -535,9 +535,35 @@ class FmuComponent(Component):
             return default
         return float(value.value) if status == 0 else default
 
+    #: Set by a caller that reuses instances (a sweep worker): ``close`` then ends the run with
+    #: fmi2Terminate + fmi2Reset and keeps the instance, ready for the next run, when the run
+    #: ended with no status worse than Warning; otherwise it frees it as usual.
+    keep_warm: bool = False
+
+    @property
+    def warm(self) -> bool:
+        """Instantiated and reset after a closed run: may run again from a fresh instance's values."""
+        return self._instantiated and self._worst_status <= 1
+
+    def _reset(self) -> bool:
+        for function in ("fmi2Terminate", "fmi2Reset"):
+            try:
+                status = self._raw[function](self._component)
+            except Exception:
+                return False
+            if status > 1:
+                return False
+        self._worst_status = 0
+        self._time = 0.0
+        self.log.clear()
+        return True
+
     def close(self) -> None:
         """Terminate and free as the FMI state machine allows: after Error only free, after
-        Fatal nothing (the instance may not be called again)."""
+        Fatal nothing (the instance may not be called again); with ``keep_warm``, reset and
+        keep a healthy instance instead."""
+        if self.keep_warm and self.warm and self._reset():
+            return
         if self._instantiated:
             self._instantiated = False
             calls = {0: ("fmi2Terminate", "fmi2FreeInstance"), 1: ("fmi2Terminate", "fmi2FreeInstance"),

@@ -62,14 +62,21 @@ class SweepResult:
 
 def execute_run(system: SystemSpec, values: dict[str, Scalar], run_id: str, mode: str,
                 figures: tuple[Figure, ...], run_dir: str, fmu_dir: str | None = None,
-                keep: Keep = "failed") -> dict[str, Any]:
-    """One run of a sweep (on a worker, or in this process): the table row, never an exception."""
+                keep: Keep = "failed", warm: bool = False) -> dict[str, Any]:
+    """One run of a sweep (on a worker, or in this process): the table row, never an exception.
+    ``warm``: run the system's ``.fmu`` components on this process's kept instances (reset
+    after each run, :func:`ccpp_cosim.sweep.workers.warm_components`)."""
     row: dict[str, Any] = {"run_id": run_id, **values, "status": "ok", "message": ""}
     folder = Path(run_dir)
     start = _time.perf_counter()
     try:
+        given = None
+        if warm:
+            from ccpp_cosim.sweep.workers import warm_components
+
+            given = warm_components(system)
         simulation = Simulation(apply_values(system, values), mode=mode,  # type: ignore[arg-type]
-                                fmu_dir=Path(fmu_dir) if fmu_dir else None)
+                                fmu_dir=Path(fmu_dir) if fmu_dir else None, components=given)
         result = simulation.run(folder, progress=False)
         row["steps"] = result.steps
         columns, _ = read_results(result.csv)
@@ -133,7 +140,9 @@ def _worker_housekeeping() -> Any:
 
         def teardown(self, worker: Any) -> None:
             from ccpp_cosim.master.components import remove_extractions
+            from ccpp_cosim.sweep.workers import release_warm_components
 
+            release_warm_components()
             remove_extractions()
 
     return Housekeeping()

@@ -23,6 +23,7 @@ import importlib
 import os
 import shutil
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -169,13 +170,46 @@ def run_on_worker(system: SystemSpec, values: dict[str, Scalar], run_id: str, mo
     shutil.rmtree(folder, ignore_errors=True)  # a half run of a worker killed before
     try:
         row = execute_run(local_system(system), values, run_id, mode, figures, str(folder),
-                          None, keep)  # type: ignore[arg-type]
+                          None, keep, warm=True)  # type: ignore[arg-type]
         if folder.is_dir():
             row["_files"] = {str(p.relative_to(folder)): p.read_bytes()
                              for p in sorted(folder.rglob("*")) if p.is_file()}
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     return row
+
+
+# FMU instances kept by this process between runs: (thread, component name, FMU path) →
+# instance; per thread, since a worker with several threads runs several runs at once.
+_WARM: dict[tuple[int, str, str], Any] = {}
+
+
+def warm_components(system: SystemSpec) -> dict[str, Any]:
+    """The system's ``.fmu`` components on this process's kept instances: each FMU loaded and
+    instantiated once, then reset (fmi2Reset) after every run rather than freed; an instance
+    that ended a run in Error or worse is freed and replaced."""
+    from ccpp_cosim.master.components import FmuComponent
+
+    chosen: dict[str, Any] = {}
+    for spec in system.components:
+        if spec.fmu is None or not spec.fmu.endswith(".fmu"):
+            continue
+        key = (threading.get_ident(), spec.name, spec.fmu)
+        component = _WARM.get(key)
+        if component is None or not component.warm:
+            component = FmuComponent(spec.name, Path(spec.fmu))
+            component.keep_warm = True
+            _WARM[key] = component
+        chosen[spec.name] = component
+    return chosen
+
+
+def release_warm_components() -> None:
+    """Free every kept instance (a worker closing, or a test)."""
+    for component in _WARM.values():
+        component.keep_warm = False
+        component.close()
+    _WARM.clear()
 
 
 def write_run_folder(folder: Path, files: dict[str, bytes]) -> None:
