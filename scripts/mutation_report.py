@@ -63,6 +63,14 @@ def changed_lines(diff: str | None) -> str:
     return " | ".join(line[0] + " " + line[1:].strip() for line in lines)
 
 
+def killing_test(output: str | None) -> str:
+    """The first test a killed mutant failed (pytest's FAILED/ERROR line), or what ended it."""
+    for line in (output or "").splitlines():
+        if line.startswith(("FAILED ", "ERROR ")):
+            return line.split(" ", 1)[1].split(" - ")[0]
+    return (output or "").strip().splitlines()[-1] if output else "?"
+
+
 def is_error(output: str | None) -> bool:
     """A killed mutant whose tests errored (import, collection, numba typing) without one failing."""
     summary = (output or "").strip().splitlines()[-1:] or [""]
@@ -89,12 +97,13 @@ def load(out: Path, package: str):
     return meta, completed, total
 
 
-def score_of(package: str, meta: dict, completed: list, total: int, reviewed: set[str]) -> tuple[Score, list]:
+def score_of(package: str, meta: dict, completed: list, total: int,
+             reviewed: set[str]) -> tuple[Score, list, list]:
     from cosmic_ray.work_item import TestOutcome, WorkerOutcome
 
     score = Score(package, mutants=total, candidates=meta["candidates"],
                   sampled=meta["sampled"] < meta["candidates"])
-    survivors = []
+    survivors, killed = [], []
     done = 0
     for item, result in completed:
         if result.worker_outcome == WorkerOutcome.SKIPPED:
@@ -112,8 +121,9 @@ def score_of(package: str, meta: dict, completed: list, total: int, reviewed: se
         else:
             score.killed += 1
             score.errors += is_error(result.output)
+            killed.append((item, result))
     score.pending = meta["sampled"] - done
-    return score, survivors
+    return score, survivors, killed
 
 
 def table(scores: list[Score], markdown: bool) -> str:
@@ -143,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--survivors", action="store_true", help="list every survivor with its id and change")
     parser.add_argument("--unreviewed", action="store_true",
                         help="list only the survivors docs/mutation.md does not account for")
+    parser.add_argument("--killed", action="store_true",
+                        help="list every killed mutant with the test that killed it")
     parser.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     args = parser.parse_args(argv)
     packages = args.packages or sorted(path.stem for path in args.out.glob("*.json"))
@@ -163,10 +175,13 @@ def main(argv: list[str] | None = None) -> int:
         except (FileNotFoundError, OSError, ValueError, KeyError) as error:
             print(f"error: {error}", file=sys.stderr)
             return 1
-        score, survivors = score_of(package, meta, completed, total, reviewed)
+        score, survivors, killed = score_of(package, meta, completed, total, reviewed)
         scores.append(score)
         if score.sampled:
             listing.append(f"{package}: sample of {meta['sampled']} of {meta['candidates']} mutants (seed {meta['seed']})")
+        if args.killed:
+            listing += [f"  killed     `{mutant_id(item)}`  by {killing_test(result.output)}"
+                        for item, result in sorted(killed, key=lambda pair: mutant_id(pair[0]))]
         for item, result in sorted(survivors, key=lambda pair: mutant_id(pair[0])):
             ident = mutant_id(item)
             if args.survivors or (args.unreviewed and ident not in reviewed):
