@@ -88,6 +88,20 @@ def test_the_firmware_senses_the_stand_in_plant_through_its_pins(binary) -> None
         assert rig.plant_time == pytest.approx(t)
 
 
+@pytest.mark.parametrize("rate", [2000.0, 9000.0])
+def test_the_step_timer_gives_the_commanded_pulse_rate(binary, rate: float) -> None:
+    # the phase accumulator once skipped the tick that ends a pulse: 2000 pulse/s came out
+    # as 2000 / (1 + 2000 / 20 000) = 1818
+    with firmware(binary) as rig, Link(rig.device) as link:
+        start(link)
+        for k in range(50):
+            telemetry = command(link, k + 1, v_ref_mv=0, rate_mpps=round(rate * 1000),
+                                enable=False)
+        pulses = rate * 50 * DT_US_STEP * 1e-6
+        pot = 1000 * (POT_0 + POT_PER_PULSE * pulses)
+        assert abs(telemetry.v_pot_mv[0] - pot) <= ADC_MV + 1000 * POT_PER_PULSE
+
+
 def test_a_drive_enabled_after_idle_does_not_fault_as_stalled(binary) -> None:
     # issue #16: after 1 s idle, the first enabled COMMAND above 500 mV was answered RUNNING and
     # the next HEARTBEAT reported FAULT, HALL_STALL

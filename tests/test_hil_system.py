@@ -3,6 +3,7 @@ real pseudo-terminal through the hardware-proxy FMU, with no change to the contr
 
 from __future__ import annotations
 
+import shutil
 import time
 
 import numpy as np
@@ -100,3 +101,49 @@ def test_default_hil_step_is_a_serial_exchange_and_the_loop_still_holds_the_spee
         err = stop_cli_emulator(process)
     speed = read_results(result.csv)[0]["rig.hall_speed_rpm"]
     assert abs(speed[-20:].mean() - 450.0) < 0.02 * 450.0 and "outputs safe" in err
+
+
+def _hil_run(default_system, out, *options: str):
+    process, device = start_cli_emulator(*options)
+    try:
+        spec = swap_in_proxy(default_system, device, timeout=1.0)
+        result = Simulation(spec, mode="fmu").run(out, progress=False)
+    finally:
+        err = stop_cli_emulator(process)
+    return result, read_results(result.csv)[0], err
+
+
+@pytest.fixture(scope="module")
+def firmware_run(default_system, tmp_path_factory):
+    """The default system at its [hil] step with the real firmware code (host build) between the
+    controller FMU and the plant: 12-bit PWM reference, Hall edge timing, the 20 kHz step timer
+    and the 10-bit ADC in the loop."""
+    if shutil.which("g++") is None:
+        pytest.skip("g++")
+    return _hil_run(default_system, tmp_path_factory.mktemp("fw"), "--firmware")
+
+
+def test_the_firmware_in_the_loop_runs_safe_and_moves_the_actuators_as_the_emulator(
+        default_system, firmware_run, tmp_path) -> None:
+    result, hil, err = firmware_run
+    assert result.status == "ok" and "rig firmware stopped" in err, err
+    t, speed = hil["time"], hil["rig.hall_speed_rpm"]
+    assert 0.9 * 450.0 < speed[(t > 0.6) & (t <= 1.0)].mean() < 1.1 * 450.0
+    # the same exchange with the emulator: the pitch command at 1.0 s moves the actuators alike,
+    # to the firmware's ADC (9.8 mV a count) and step timing (a pulse is 1.3 mV)
+    _, emulated, _ = _hil_run(default_system, tmp_path)
+    for j in (1, 2, 3):
+        moved_emu = emulated[f"rig.V_pot_{j}"] - emulated[f"rig.V_pot_{j}"][0]
+        moved_fw = hil[f"rig.V_pot_{j}"] - hil[f"rig.V_pot_{j}"][0]
+        assert np.abs(moved_fw - moved_emu).max() < 3 * 10.0 / 1023, j
+    assert abs(emulated["rig.V_pot_2"][-1] - emulated["rig.V_pot_2"][0]) > 0.5
+
+
+@pytest.mark.xfail(strict=True, reason="issue #16: the default speed gains (tuned for 1 ms "
+                   "samples) limit-cycle at the 10 ms exchange with the firmware's Hall edge "
+                   "timing (about 430-520 rpm); HIL gains for the link's delay are still to do")
+def test_the_firmware_in_the_loop_holds_the_speed_within_the_tolerance(firmware_run) -> None:
+    _, hil, _ = firmware_run
+    t, speed = hil["time"], hil["rig.hall_speed_rpm"]
+    settled = speed[(t > 0.6) & (t <= 1.0)]
+    assert np.abs(settled - 450.0).max() < 0.01 * 450.0

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from ccpp_cosim.hw.link import FrameDecoder, LinkCounters, SequenceTracker
-from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Command, CrcError, Frame, Hello, Identity,
-                                    MsgType, Nack, ProtocolError, Status, Telemetry, cobs_decode,
-                                    cobs_encode, crc16, decode_frame, encode_frame)
+from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Command, Counters, CrcError, Frame, Hello,
+                                    Identity, MsgType, Nack, ProtocolError, Status, Telemetry,
+                                    cobs_decode, cobs_encode, crc16, decode_frame, encode_frame)
 from ccpp_cosim.hw.proxy import _unwrap_time
 from ccpp_cosim.hw.vectors import VECTORS_FILE, vectors
 
@@ -145,6 +145,8 @@ def test_vectors_decode_to_their_stated_fields() -> None:
             assert Status.unpack(frame.payload) == Status(**fields)
         elif name == "nack":
             assert Nack.unpack(frame.payload) == Nack(**fields)
+        elif name == "counters":
+            assert Counters.unpack(frame.payload) == Counters(**fields)
 
 
 def test_limit_vectors_agree_with_the_codec() -> None:
@@ -184,6 +186,9 @@ def _harness_lines(stored: dict) -> list[str]:
         elif v["name"] == "identity":
             numbers = [f["state"], f["capabilities"], f["serial_number"], f["rig_id"],
                        f["firmware"]]
+        elif v["name"] == "counters":
+            numbers = [f["frames_received"], f["crc_errors"], f["framing_errors"], f["gaps"],
+                       f["duplicates"], f["late"], f["frames_sent"], f["tx_dropped"]]
         else:
             continue
         lines.append(f"{v['name']} {v['payload']} " + " ".join(str(n) for n in numbers))
@@ -206,7 +211,8 @@ def test_firmware_c_code_agrees_with_the_vectors(tmp_path: Path) -> None:
                             capture_output=True, timeout=30)
     assert result.returncode == 0, result.stdout
     n_frames, n_cobs = len(stored["frames"]), len(stored["cobs"])
-    n_fields = sum(v["name"] in ("command", "telemetry", "status", "nack", "identity")
+    n_fields = sum(v["name"] in ("command", "telemetry", "status", "nack", "identity",
+                                 "counters")
                    for v in stored["frames"])
     n_limits = len(stored["limits"])
     assert result.stdout.strip() == f"ok {1 + 2 * n_cobs + 4 * n_frames + n_fields + n_limits}"

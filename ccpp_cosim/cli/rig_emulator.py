@@ -4,6 +4,9 @@ The plant is the plant of a system file (default: the default system's motor, li
 propeller, as its ``[hil]`` table names them), stepped by the master in process.
 The pty's device path (or the ``socket://`` URL) is printed on the first line of stdout; pass
 it to ``ccpp-cosim run --hil PORT`` or to the proxy's ``port`` parameter.
+
+``--firmware`` serves the rig firmware itself (``firmware/ccpp_rig``, compiled for the host
+against the Arduino stub in ``firmware/host``) on a pty, its pins driven by the same plant.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
 
 from ccpp_cosim.hw.emulator import FaultPlan, PtyChannel, RigEmulator, TcpChannel
 
@@ -49,6 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plant-mode", type=int, choices=(0, 1, 2), default=None,
                         help="override the motor model: 0 switching, 1 average, 2 first-order "
                              "(default: as the system file says)")
+    parser.add_argument("--firmware", action="store_true",
+                        help="serve the rig firmware compiled for the host (needs gcc and g++; "
+                             "pty only, no --baud, no fault injection)")
     parser.add_argument("--baud", type=int, default=0,
                         help="emulate the UART wire time at this baud rate (0: off)")
     parser.add_argument("--watchdog", type=float, default=0.5,
@@ -73,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         print(f"rig-emulator: {error}", file=sys.stderr)
         return 2
+    if args.firmware:
+        return _serve_firmware(args, plant)
     try:
         channel = PtyChannel() if args.pty else TcpChannel(args.tcp)
     except OSError as error:
@@ -92,7 +101,37 @@ def run(args: argparse.Namespace) -> int:
     finally:
         channel.close()
     snap = emulator.snapshot()
+    counters = ", ".join(f"{k.replace('_', ' ')} {v}"
+                         for k, v in vars(emulator.rig_counters()).items())
     print(f"rig emulator stopped: state {snap.state.name}, outputs "
-          f"{'safe' if snap.outputs_safe else 'LIVE'}, injected {dict(emulator.injected)}",
-          file=sys.stderr)
+          f"{'safe' if snap.outputs_safe else 'LIVE'}, injected {dict(emulator.injected)}; "
+          f"counters: {counters}", file=sys.stderr)
     return 0
+
+
+def _serve_firmware(args: argparse.Namespace, plant) -> int:
+    from ccpp_cosim.hw.firmware_host import FirmwareBuildError, FirmwareRig
+
+    if args.tcp is not None or args.baud or fault_plan(args) != FaultPlan():
+        print("rig-emulator: --firmware serves a pty only, without --baud or fault injection",
+              file=sys.stderr)
+        return 2
+    try:
+        rig = FirmwareRig(plant, lockstep=args.clock == "lockstep").start()
+    except (FirmwareBuildError, OSError) as error:
+        print(f"rig-emulator: {error}", file=sys.stderr)
+        return 2
+    print(rig.device, flush=True)
+    print(f"rig firmware (host build, {args.clock}) serving on {rig.device}; Ctrl-C stops",
+          file=sys.stderr, flush=True)
+    try:
+        end = None if args.duration is None else time.monotonic() + args.duration
+        while (end is None or time.monotonic() < end) and rig.error is None:
+            time.sleep(0.05)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        rig.stop()
+    print(f"rig firmware stopped after {rig.plant_time:.3f} s of plant time"
+          + (f": {rig.error}" if rig.error else ""), file=sys.stderr)
+    return 1 if rig.error else 0

@@ -33,9 +33,9 @@ from dataclasses import dataclass, field
 from ccpp_cosim.hw.limits import HALL_EDGES_PER_REV, STALL_EDGE_S, STALL_GRACE_S, STALL_V_REF_MV
 from ccpp_cosim.hw.link import FrameDecoder, LinkCounters, SequenceTracker, wire_time
 from ccpp_cosim.hw.plant import PlantCommand, PlantReading, RigPlant
-from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Capability, Command, FaultFlag, Frame,
-                                    Hello, Identity, MsgType, Nack, NackCode, ProtocolError,
-                                    Status, Telemetry, encode_frame)
+from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Capability, Command, Counters, FaultFlag,
+                                    Frame, Hello, Identity, MsgType, Nack, NackCode,
+                                    ProtocolError, Status, Telemetry, encode_frame)
 from ccpp_cosim.hw.states import WATCHED_STATES, RigState, next_state
 
 LOOP_POLL = 0.002            # s, longest the emulator blocks before it checks its clocks
@@ -322,6 +322,7 @@ class RigEmulator:
                 now = time.perf_counter()
                 for frame in self._decoder.feed(data):
                     self._last_rx = now
+                    self.counters.frames_received += 1
                     if frame.type == MsgType.HELLO:     # a new session: sequence restarts
                         self._rx_seq.last = None
                     if self._rx_seq.observe(frame.seq) == "new":
@@ -457,6 +458,8 @@ class RigEmulator:
                 self._on_command(frame)
             elif msg == MsgType.HEARTBEAT:
                 self._reply(MsgType.TELEMETRY, frame, self._telemetry())
+            elif msg == MsgType.GET_COUNTERS:
+                self._reply(MsgType.COUNTERS, frame, self.rig_counters().pack())
             elif msg in (MsgType.ARM, MsgType.SAFE, MsgType.CLEAR_FAULT):
                 self._on_control(msg, frame)
             else:
@@ -521,6 +524,12 @@ class RigEmulator:
     def _telemetry(self) -> bytes:
         return Telemetry.from_si(self.state, self.fault_flags, self._rig_time(),
                                  self.reading.hall_speed_rpm, self.reading.v_pots).pack()
+
+    def rig_counters(self) -> Counters:
+        """The rig's end of the link, as GET_COUNTERS reports it."""
+        c = self.counters
+        return Counters(c.frames_received, c.crc_errors, c.framing_errors, c.gaps, c.duplicates,
+                        c.late, c.frames_sent, self.tx_dropped)
 
     def _nack(self, request: Frame, code: NackCode) -> None:
         self._reply(MsgType.NACK, request,

@@ -11,7 +11,6 @@ COMMAND's dt (as the emulator's lockstep), in real time with the wall clock.
 
 from __future__ import annotations
 
-import hashlib
 import shutil
 import subprocess
 import tempfile
@@ -33,16 +32,12 @@ class FirmwareBuildError(RuntimeError):
     """The host build of the firmware could not be made (no compiler, or it failed)."""
 
 
-def build(out_dir: Path | None = None) -> Path:
-    """Compile the host build (cached by the sources' hash); returns the executable."""
+def build(out: Path) -> Path:
+    """Compile the host build into the folder ``out``; returns the executable."""
     gcc, gxx = shutil.which("gcc"), shutil.which("g++")
     if gcc is None or gxx is None:
         raise FirmwareBuildError("the host build of the firmware needs gcc and g++")
-    digest = hashlib.sha256(b"".join(p.read_bytes() for p in SOURCES)).hexdigest()[:12]
-    out = (out_dir or Path(tempfile.gettempdir())) / f"ccpp-rig-host-{digest}"
     binary = out / "ccpp_rig_host"
-    if binary.exists():
-        return binary
     out.mkdir(parents=True, exist_ok=True)
     steps = [[gcc, "-std=c99", *FLAGS, "-c", str(SOURCES[1]), "-o", str(out / "protocol.o")],
              [gxx, "-std=c++11", *FLAGS, "-include", "Arduino.h", "-x", "c++", "-c",
@@ -58,14 +53,29 @@ def build(out_dir: Path | None = None) -> Path:
     return binary
 
 
+def plant_slice(plant: RigPlant) -> float:
+    """The plant time of one exchange with the firmware [s]: the plant's own step where it has
+    one (a system plant advances in whole base steps), else 1 ms."""
+    subsystem = getattr(plant, "subsystem", None)
+    step = getattr(getattr(subsystem, "spec", None), "step", None)
+    return float(step) if step else 1e-3
+
+
 class FirmwareRig:
-    """The host-built firmware as a process on a pty, fed by ``plant``; a context manager."""
+    """The host-built firmware as a process on a pty, fed by ``plant``; a context manager.
+    Without ``binary`` it is built into a temporary folder, removed at :meth:`stop`."""
 
     def __init__(self, plant: RigPlant, *, lockstep: bool = True,
                  binary: Path | None = None) -> None:
         self.plant = plant
         self.lockstep = lockstep
-        self.binary = binary or build()
+        self._build_dir: tempfile.TemporaryDirectory | None = None
+        if binary is None:
+            self._build_dir = tempfile.TemporaryDirectory(prefix="ccpp-rig-host-")
+            binary = build(Path(self._build_dir.name))
+        self.binary = binary
+        plant.reset()                      # a first step compiles the plant's kernels, which
+        plant.advance(PlantCommand(), 1e-3)  # must not happen while a host waits (as the emulator)
         self.device = ""
         self.plant_time = 0.0           # s of plant time stepped since the last reset
         self.slices = 0
@@ -75,7 +85,8 @@ class FirmwareRig:
 
     def start(self) -> FirmwareRig:
         self._process = subprocess.Popen(
-            [str(self.binary), "--lockstep" if self.lockstep else "--realtime"],
+            [str(self.binary), "--lockstep" if self.lockstep else "--realtime",
+             "--plant-slice-us", str(round(plant_slice(self.plant) * 1e6))],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
         first = self._process.stdout.readline().split()
         if len(first) != 2 or first[0] != "pty":
@@ -119,6 +130,9 @@ class FirmwareRig:
     def stop(self) -> None:
         process, self._process = self._process, None
         if process is None:
+            if self._build_dir is not None:
+                self._build_dir.cleanup()
+                self._build_dir = None
             return
         process.terminate()
         try:
@@ -133,6 +147,9 @@ class FirmwareRig:
                 pass
         if self._thread is not None:
             self._thread.join(2.0)
+        if self._build_dir is not None:
+            self._build_dir.cleanup()
+            self._build_dir = None
 
     def __enter__(self) -> FirmwareRig:
         return self.start()

@@ -54,10 +54,12 @@ class MsgType(IntEnum):
     CLEAR_FAULT = 0x04
     COMMAND = 0x05
     HEARTBEAT = 0x06
+    GET_COUNTERS = 0x07
     IDENTITY = 0x81
     STATUS = 0x82
     TELEMETRY = 0x83
     NACK = 0x84
+    COUNTERS = 0x85
 
 
 class NackCode(IntEnum):
@@ -196,6 +198,7 @@ _STATUS = struct.Struct("<BHI")
 _COMMAND = struct.Struct("<HBbIIIbbbII")
 _TELEMETRY = struct.Struct("<BHIiHHH")
 _NACK = struct.Struct("<BBBH")
+_COUNTERS = struct.Struct("<8I")
 
 
 @dataclass(frozen=True)
@@ -380,6 +383,31 @@ class Nack:
     @classmethod
     def unpack(cls, payload: bytes) -> Nack:
         return cls(*_unpack(_NACK, payload, "NACK"))
+
+
+@dataclass(frozen=True)
+class Counters:
+    """rig → host reply to GET_COUNTERS: what the rig's end of the link saw since boot (u32
+    each, wrapping): valid frames received, CRC errors, framing errors (bad COBS, too short, too
+    long), sequence gaps, duplicates, late frames, frames sent, frames dropped unsent."""
+
+    frames_received: int
+    crc_errors: int
+    framing_errors: int
+    gaps: int
+    duplicates: int
+    late: int
+    frames_sent: int
+    tx_dropped: int
+
+    def pack(self) -> bytes:
+        return _COUNTERS.pack(*(v & 0xFFFFFFFF for v in (
+            self.frames_received, self.crc_errors, self.framing_errors, self.gaps,
+            self.duplicates, self.late, self.frames_sent, self.tx_dropped)))
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> Counters:
+        return cls(*_unpack(_COUNTERS, payload, "COUNTERS"))
 
 
 def _unpack(layout: struct.Struct, payload: bytes, name: str) -> tuple:

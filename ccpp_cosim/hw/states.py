@@ -1,7 +1,8 @@
 """Rig states and the transitions the protocol allows (both ends use this table).
 
 ``IDLE``: outputs safe (motor disabled, v_ref 0, no step pulses: actuators held), accepts HELLO,
-ARM, SAFE, CLEAR_FAULT, HEARTBEAT (answered with TELEMETRY in every state). ``ARMED``: still
+ARM, SAFE, CLEAR_FAULT, HEARTBEAT (answered with TELEMETRY in every state) and GET_COUNTERS
+(answered with COUNTERS in every state). ``ARMED``: still
 safe, watchdog running, waits for the first COMMAND.
 ``RUNNING``: applies commands. ``FAULT``: outputs safe until CLEAR_FAULT; entered on a watchdog
 trip or a refused command. SAFE from ARMED or RUNNING returns to IDLE.
@@ -41,6 +42,7 @@ TRANSITIONS: dict[tuple[RigState, MsgType], RigState] = {
     (RigState.ARMED, MsgType.HEARTBEAT): RigState.ARMED,
     (RigState.RUNNING, MsgType.HEARTBEAT): RigState.RUNNING,
     (RigState.FAULT, MsgType.HEARTBEAT): RigState.FAULT,
+    **{(state, MsgType.GET_COUNTERS): state for state in RigState},
 }
 
 #: States whose outputs may drive the motor or the actuators; every other state is safe.

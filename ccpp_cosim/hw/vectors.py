@@ -11,9 +11,9 @@ import json
 from pathlib import Path
 
 from ccpp_cosim.hw.limits import DT_US, PULSE_RATE_MPPS, V_REF_MV, WATCHDOG_MS
-from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Command, Frame, Hello, Identity, MsgType,
-                                    Nack, NackCode, Status, Telemetry, cobs_encode, encode_frame,
-                                    pack_frame)
+from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Command, Counters, Frame, Hello, Identity,
+                                    MsgType, Nack, NackCode, Status, Telemetry, cobs_encode,
+                                    encode_frame, pack_frame)
 
 VECTORS_FILE = Path(__file__).with_name("test_vectors.json")
 
@@ -41,6 +41,11 @@ def _messages() -> list[tuple[str, Frame, dict]]:
         ("heartbeat", Frame(MsgType.HEARTBEAT, 3, 2), {}),
         ("safe", Frame(MsgType.SAFE, 4, 3), {}),
         ("clear_fault", Frame(MsgType.CLEAR_FAULT, 5, 3), {}),
+        ("get_counters", Frame(MsgType.GET_COUNTERS, 6, 4), {}),
+        ("counters", Frame(MsgType.COUNTERS, 5, 6, Counters(70_000, 1, 2, 3, 0, 4, 69_999,
+                                                              0x01020304).pack()),
+         {"frames_received": 70_000, "crc_errors": 1, "framing_errors": 2, "gaps": 3,
+          "duplicates": 0, "late": 4, "frames_sent": 69_999, "tx_dropped": 0x01020304}),
         ("nack", Frame(MsgType.NACK, 4, 5, Nack(MsgType.COMMAND, NackCode.BAD_STATE, 3,
                                                 0x0001).pack()),
          {"request": int(MsgType.COMMAND), "code": int(NackCode.BAD_STATE), "state": 3,

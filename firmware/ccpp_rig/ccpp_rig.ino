@@ -8,7 +8,9 @@
 //
 // Electronics (pins below):
 // - BLDC servo amplifier: enable (digital, active high), direction (digital), reference 0-10 V from
-//   a 31 kHz PWM pin through a 2nd-order RC filter and a x2 op-amp stage (0-5 V -> 0-10 V).
+//   a 12-bit 3.9 kHz PWM (Timer1, OC1A) through a 2nd-order RC filter and a x2 op-amp stage
+//   (0-5 V -> 0-10 V): 2.44 mV per count. (8-bit analogWrite gave 39 mV per count, against the
+//   ~44 mV the default system's motor needs at 450 rpm: the speed loop limit-cycled 420-570 rpm.)
 // - Three stepper drivers, STEP/DIR; steps come from a 20 kHz timer interrupt (phase accumulator),
 //   so the highest rate is 10 000 pulse/s (one pulse per two ticks).
 // - Three linear potentiometers (0-10 V) on A0-A2 through 2:1 dividers (10-bit ADC, 5 V reference).
@@ -42,7 +44,8 @@
 // ---------------------------------------------------------------- pins and constants
 const uint8_t PIN_DRIVE_ENABLE = 22;
 const uint8_t PIN_DRIVE_DIR = 23;
-const uint8_t PIN_V_REF_PWM = 11;            // Timer1 OC1A; 31 kHz PWM (prescaler set in setup)
+const uint8_t PIN_V_REF_PWM = 11;            // Timer1 OC1A; 12-bit fast PWM (set up in setup)
+const uint16_t V_REF_PWM_TOP = 4095;         // ICR1: 16 MHz / 4096 = 3.9 kHz
 const uint8_t PIN_STEP[3] = {30, 32, 34};
 const uint8_t PIN_DIR[3] = {31, 33, 35};
 const uint8_t PIN_POT[3] = {A0, A1, A2};
@@ -65,6 +68,7 @@ static uint16_t tx_seq = 0;
 static uint16_t last_host_seq = 0;
 static bool host_seq_known = false;
 static rig_rx rx;
+static rig_counters counters;                // the rig's end of the link (GET_COUNTERS)
 static rig_command applied;                  // what the outputs are doing now
 static bool stall_armed = false;             // drive enabled with a reference above the threshold
 static uint32_t stall_armed_ms = 0;
@@ -84,9 +88,9 @@ static volatile uint32_t hall_edges = 0;
 // ---------------------------------------------------------------- outputs
 static void write_v_ref(uint16_t mv)
 {
-    // 0-10000 mV -> 0-255 duty of the 0-5 V PWM, doubled by the analogue stage.
-    uint32_t duty = ((uint32_t)mv * 255UL + 5000UL) / 10000UL;
-    analogWrite(PIN_V_REF_PWM, (int)duty);
+    // 0-10000 mV -> 0-4095 duty of the 0-5 V PWM, doubled by the analogue stage.
+    uint32_t duty = ((uint32_t)mv * V_REF_PWM_TOP + 5000UL) / 10000UL;
+    OCR1A = (uint16_t)duty;
 }
 
 static void apply_outputs(const rig_command *c)
@@ -136,8 +140,9 @@ ISR(TIMER3_COMPA_vect)
         if (step_high[j]) {                       // end the pulse one tick later (50 us wide)
             digitalWrite(PIN_STEP[j], LOW);
             step_high[j] = 0;
-            continue;
         }
+        // the phase runs on every tick: skipping it on the ticks that end a pulse lost one
+        // tick in each pulse period (2000 pulse/s came out as 1818, found in the loop)
         uint32_t before = step_phase[j];
         step_phase[j] = before + step_increment[j];
         if (step_phase[j] < before) {             // wrapped: one pulse due
@@ -219,7 +224,9 @@ static void send_frame(uint8_t type, uint16_t ack, const uint8_t *payload, size_
 {
     uint8_t wire[RIG_MAX_WIRE];
     size_t len = rig_frame_encode(type, ++tx_seq, ack, payload, n, wire);
-    Serial.write(wire, len);
+    if (Serial.write(wire, len) < len)
+        ++counters.tx_dropped;
+    ++counters.frames_sent;
 }
 
 static void send_nack(const rig_frame *f, uint8_t code)
@@ -318,6 +325,11 @@ static void handle(const rig_frame *f)
     case RIG_HEARTBEAT:
         send_telemetry(f);
         return;
+    case RIG_GET_COUNTERS: {
+        uint8_t p[RIG_COUNTERS_SIZE];
+        send_frame(RIG_COUNTERS, f->seq, p, rig_counters_pack(&counters, p));
+        return;
+    }
     case RIG_COMMAND: {
         rig_command c;
         if (rig_command_unpack(f->payload, f->payload_len, &c) != 0) { send_nack(f, RIG_BAD_LENGTH); return; }
@@ -343,19 +355,31 @@ static void receive(void)
 {
     while (Serial.available() > 0) {
         int len = rig_rx_feed(&rx, (uint8_t)Serial.read());
+        if (len < 0)
+            ++counters.framing_errors;           // overlong chunk, dropped
         if (len <= 0)
-            continue;                            // mid-frame, idle delimiter or overlong chunk
+            continue;                            // mid-frame or idle delimiter
         uint8_t buf[RIG_MAX_FRAME];
         rig_frame f;
-        if (rig_frame_decode(rx.buf, (size_t)len, buf, sizeof buf, &f) != 0)
-            continue;                            // corrupt: resync at the next delimiter
+        int status = rig_frame_decode(rx.buf, (size_t)len, buf, sizeof buf, &f);
+        if (status != 0) {                       // corrupt: resync at the next delimiter
+            if (status == -3)
+                ++counters.crc_errors;
+            else
+                ++counters.framing_errors;
+            continue;
+        }
+        ++counters.frames_received;
         last_rx_ms = RIG_WATCHDOG_MILLIS();
         if (f.type == RIG_HELLO)
             host_seq_known = false;              // a new session
         if (host_seq_known) {
             uint16_t diff = (uint16_t)(f.seq - last_host_seq);
-            if (diff == 0 || diff >= 0x8000)
-                continue;                        // duplicate or late: already handled
+            if (diff == 0 || diff >= 0x8000) {   // duplicate or late: already handled
+                ++(diff == 0 ? counters.duplicates : counters.late);
+                continue;
+            }
+            counters.gaps += diff - 1u;
         }
         last_host_seq = f.seq;
         host_seq_known = true;
@@ -379,7 +403,10 @@ void setup()
         pinMode(PIN_HALL[j], INPUT_PULLUP);
         attachInterrupt(digitalPinToInterrupt(PIN_HALL[j]), hall_edge, CHANGE);
     }
-    TCCR1B = (TCCR1B & 0xF8) | 0x01;            // Timer1 prescaler 1: PWM on pin 11 at 31 kHz
+    // Timer1: fast PWM mode 14 (TOP = ICR1), non-inverting on OC1A (pin 11), prescaler 1
+    TCCR1A = (1 << COM1A1) | (1 << WGM11);
+    TCCR1B = (1 << WGM13) | (1 << WGM12) | (1 << CS10);
+    ICR1 = V_REF_PWM_TOP;
     make_safe();
     // Timer3: CTC at STEP_TICK_HZ for the step generator.
     noInterrupts();

@@ -176,6 +176,15 @@ size_t rig_telemetry_pack(const rig_telemetry *t, uint8_t *p)
     return RIG_TELEMETRY_SIZE;
 }
 
+size_t rig_counters_pack(const rig_counters *c, uint8_t *p)
+{
+    const uint32_t v[8] = {c->frames_received, c->crc_errors, c->framing_errors, c->gaps,
+                           c->duplicates, c->late, c->frames_sent, c->tx_dropped};
+    for (int k = 0; k < 8; ++k)
+        put_u32(p + 4 * k, v[k]);
+    return RIG_COUNTERS_SIZE;
+}
+
 size_t rig_status_pack(uint8_t state, uint16_t faults, uint32_t time_us, uint8_t *p)
 {
     p[0] = state;

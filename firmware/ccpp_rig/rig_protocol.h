@@ -20,8 +20,9 @@ extern "C" {
 
 enum rig_msg_type {
     RIG_HELLO = 0x01, RIG_ARM = 0x02, RIG_SAFE = 0x03, RIG_CLEAR_FAULT = 0x04,
-    RIG_COMMAND = 0x05, RIG_HEARTBEAT = 0x06,
-    RIG_IDENTITY = 0x81, RIG_STATUS = 0x82, RIG_TELEMETRY = 0x83, RIG_NACK = 0x84
+    RIG_COMMAND = 0x05, RIG_HEARTBEAT = 0x06, RIG_GET_COUNTERS = 0x07,
+    RIG_IDENTITY = 0x81, RIG_STATUS = 0x82, RIG_TELEMETRY = 0x83, RIG_NACK = 0x84,
+    RIG_COUNTERS = 0x85
 };
 
 enum rig_state { RIG_IDLE = 0, RIG_ARMED = 1, RIG_RUNNING = 2, RIG_FAULT = 3 };
@@ -41,6 +42,7 @@ enum rig_fault_flag {
 #define RIG_STATUS_SIZE 7
 #define RIG_NACK_SIZE 5
 #define RIG_HELLO_SIZE 3
+#define RIG_COUNTERS_SIZE 32
 
 typedef struct {
     uint8_t type;
@@ -59,6 +61,11 @@ typedef struct {
     uint32_t step;              /* host step index; a repeat is a retry */
     uint32_t dt_us;             /* host communication step */
 } rig_command;
+
+typedef struct {                /* the rig's end of the link since boot (COUNTERS) */
+    uint32_t frames_received, crc_errors, framing_errors, gaps, duplicates, late;
+    uint32_t frames_sent, tx_dropped;
+} rig_counters;
 
 typedef struct {
     uint8_t state;
@@ -87,6 +94,7 @@ int rig_command_valid(const rig_command *c);       /* 1 if every value is in the
 int rig_hello_unpack(const uint8_t *p, size_t n, uint8_t *version, uint16_t *watchdog_ms);
 int rig_watchdog_valid(uint16_t watchdog_ms);      /* 1 if in the limits table's range */
 size_t rig_telemetry_pack(const rig_telemetry *t, uint8_t *p);
+size_t rig_counters_pack(const rig_counters *c, uint8_t *p);
 size_t rig_status_pack(uint8_t state, uint16_t faults, uint32_t time_us, uint8_t *p);
 size_t rig_nack_pack(uint8_t request, uint8_t code, uint8_t state, uint16_t faults, uint8_t *p);
 size_t rig_identity_pack(uint8_t state, uint8_t capabilities, uint32_t serial,

@@ -38,9 +38,15 @@ public:
 };
 extern HostSerial Serial;
 
-// Timer registers the sketch configures (no effect on the host).
-extern volatile uint8_t TCCR1B, TCCR3A, TCCR3B, TIMSK3;
-extern volatile uint16_t OCR3A;
+// Timer registers the sketch configures; Timer1's compare value over its top is the duty of the
+// amplifier reference's PWM (host_rig.cpp), the others have no effect on the host.
+extern volatile uint8_t TCCR1A, TCCR1B, TCCR3A, TCCR3B, TIMSK3;
+extern volatile uint16_t OCR1A, ICR1, OCR3A;
+#define COM1A1 7
+#define WGM11 1
+#define WGM12 3
+#define WGM13 4
+#define CS10 0
 #define WGM32 3
 #define CS31 1
 #define OCIE3A 1

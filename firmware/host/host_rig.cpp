@@ -4,9 +4,11 @@
 // The pins are driven by a plant model on the other end of stdin/stdout, one line per slice:
 //   out: "step DT_US ENABLE DIRECTION V_REF_MV N1 N2 N3 D1 D2 D3"  (pulses counted on the STEP
 //        pins over the slice, the DIR pins' direction +1/-1, 0 where no pulse; the reference the
-//        PWM duty gives, 0-10 V in 255 steps)
+//        Timer1 PWM duty gives, 0-10 V in ICR1 steps, to the nearest mV)
 //   out: "reset" (lockstep: a HELLO restarts the plant)
 //   in:  "reading HALL_RPM V_POT_1 V_POT_2 V_POT_3"
+// A slice is exchanged in parts of at most --plant-slice-us (default 1000; the plant's own step,
+// or a multiple), so that the Hall edges follow the speed within the slice.
 // The Hall sensors' edges are generated from the plant's speed (36 per revolution) and call the
 // sketch's pin interrupt; the potentiometers are read through the 10-bit ADC (0-10 V behind the
 // 2:1 divider); the step timer's interrupt runs every 50 us of the clock.
@@ -33,20 +35,19 @@ void setup(void);
 void loop(void);
 
 HostSerial Serial;
-volatile uint8_t TCCR1B, TCCR3A, TCCR3B, TIMSK3;
-volatile uint16_t OCR3A;
+volatile uint8_t TCCR1A, TCCR1B, TCCR3A, TCCR3B, TIMSK3;
+volatile uint16_t OCR1A, ICR1, OCR3A;
 
 namespace {
 
 const uint32_t TICK_US = 50;                 // the sketch's 20 kHz step timer
 const int N_PINS = 70;
-const uint64_t REALTIME_SLICE_US = 1000;
+uint32_t plant_slice_us = 1000;              // --plant-slice-us: one plant exchange
 
 int pty_master = -1;
 bool lockstep = true;
 uint8_t pin_value[N_PINS];
 uint8_t pin_mode[N_PINS];
-int pwm_duty = 0;
 
 struct Wiring {
     uint8_t enable, direction, v_ref_pwm, step[3], dir[3], pot[3], hall[3];
@@ -123,7 +124,7 @@ void fire_hall_edges(void)
 }
 
 // One slice of plant time: the step timer and the Hall edges over it, then the plant's step.
-void run_slice(uint64_t start_us, uint32_t dt_us)
+void run_exchange(uint64_t start_us, uint32_t dt_us)
 {
     in_slice = true;
     memset(pulses, 0, sizeof pulses);
@@ -135,7 +136,7 @@ void run_slice(uint64_t start_us, uint32_t dt_us)
     clock_us = start_us + dt_us;
     fire_hall_edges();
     int enable = pin_value[wiring.enable] ? 1 : 0;
-    long v_ref_mv = lround(pwm_duty * 10000.0 / 255.0);
+    long v_ref_mv = ICR1 ? lround(OCR1A * 10000.0 / ICR1) : 0;   // Timer1 PWM, 0-10 V
     int d[3];
     for (int j = 0; j < 3; ++j)
         d[j] = pulses[j] ? direction_of(wiring.dir[j]) : 0;
@@ -149,6 +150,16 @@ void run_slice(uint64_t start_us, uint32_t dt_us)
     else if (hall_next_us < 0.0)
         hall_next_us = (double)clock_us + interval;
     in_slice = false;
+}
+
+// Plant time in exchanges of at most plant_slice_us, so that the Hall edges follow the speed.
+void run_slice(uint64_t start_us, uint32_t dt_us)
+{
+    for (uint32_t done = 0; done < dt_us;) {
+        uint32_t part = dt_us - done < plant_slice_us ? dt_us - done : plant_slice_us;
+        run_exchange(start_us + done, part);
+        done += part;
+    }
 }
 
 // ---------------------------------------------------------------- the pty
@@ -202,12 +213,7 @@ void digitalWrite(uint8_t pin, uint8_t value)
 
 int digitalRead(uint8_t pin) { return pin_value[pin]; }
 
-void analogWrite(uint8_t pin, int duty)
-{
-    if (wired && pin == wiring.v_ref_pwm)
-        pwm_duty = duty < 0 ? 0 : duty > 255 ? 255 : duty;
-}
-
+void analogWrite(uint8_t, int) {}
 int analogRead(uint8_t pin)
 {
     for (int j = 0; j < 3; ++j)
@@ -283,8 +289,12 @@ int main(int argc, char **argv)
             lockstep = false;
         else if (strcmp(argv[i], "--lockstep") == 0)
             lockstep = true;
+        else if (strcmp(argv[i], "--plant-slice-us") == 0 && i + 1 < argc
+                 && (plant_slice_us = (uint32_t)strtoul(argv[++i], nullptr, 10)) > 0)
+            continue;
         else {
-            fprintf(stderr, "usage: %s [--lockstep | --realtime]\n", argv[0]);
+            fprintf(stderr, "usage: %s [--lockstep | --realtime] [--plant-slice-us N]\n",
+                    argv[0]);
             return 2;
         }
     }
@@ -300,7 +310,7 @@ int main(int argc, char **argv)
         loop();
         if (!lockstep) {
             uint64_t now = sync_clock();
-            if (now - plant_mark_us >= REALTIME_SLICE_US) {
+            if (now - plant_mark_us >= plant_slice_us) {
                 uint64_t dt = now - plant_mark_us;
                 if (dt > HOST_SLICE_US)
                     dt = HOST_SLICE_US;      // a plant slower than real time falls behind

@@ -6,6 +6,7 @@
  *   status PAYLOAD state faults time_us | nack PAYLOAD request code state faults
  *   identity PAYLOAD state capabilities serial rig_id firmware
  *   valid_command PAYLOAD 0|1 | valid_hello PAYLOAD 0|1   (the limits table's verdict)
+ *   counters PAYLOAD received crc framing gaps duplicates late sent dropped
  * ("-" is an empty hex string). Prints "ok N" and exits 0 when every line matches. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -132,6 +133,15 @@ int main(void)
             size_t n = unhex(h1, a);
             size_t m = rig_identity_pack((uint8_t)v[0], (uint8_t)v[1], (uint32_t)v[2], rig, fw, c);
             expect(same(c, m, a, n), line, "identity pack");
+        } else if (strcmp(kind, "counters") == 0) {
+            unsigned long v[8];
+            sscanf(text, "%*s %1199s %lu %lu %lu %lu %lu %lu %lu %lu", h1, &v[0], &v[1], &v[2],
+                   &v[3], &v[4], &v[5], &v[6], &v[7]);
+            size_t n = unhex(h1, a);
+            rig_counters k = {(uint32_t)v[0], (uint32_t)v[1], (uint32_t)v[2], (uint32_t)v[3],
+                              (uint32_t)v[4], (uint32_t)v[5], (uint32_t)v[6], (uint32_t)v[7]};
+            size_t m = rig_counters_pack(&k, c);
+            expect(same(c, m, a, n), line, "counters pack");
         } else if (strcmp(kind, "valid_command") == 0) {
             int verdict;
             sscanf(text, "%*s %1199s %d", h1, &verdict);
