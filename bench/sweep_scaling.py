@@ -14,8 +14,10 @@ The clusters are started and warmed up (modules imported on every worker) before
 starts; their start-up time is printed apart. The four ways alternate round by round and the
 best round of each counts. Besides wall time, the CPU seconds of the whole process tree
 (client, scheduler, workers) are summed for each way: they show Dask's overhead even when other
-jobs share the cores and make wall-time ratios meaningless. Prints runs/s, the 2-vs-1-worker
-speed-up (target ≥ 1.7× on two cores) and the per-run overhead of Dask against the serial run.
+jobs share the cores and make wall-time ratios meaningless. Prints runs/s and runs per minute,
+the 2-vs-1-worker speed-up (target ≥ 1.8× on two cores), the per-run overhead of Dask against
+the serial run, and the time of one run measured inside a (warm) worker against the same run in
+a plain loop (median of the rows' ``wall_time_s``; target ≤ 5 %).
 Usage: python bench/sweep_scaling.py [--runs 16] [--steps 10000] [--mode in-process|fmu]
        [--repeat 3]
 """
@@ -27,6 +29,7 @@ import contextlib
 import multiprocessing
 import os
 import shutil
+import statistics
 import tempfile
 import time
 from collections.abc import Callable
@@ -73,9 +76,21 @@ def make_spec(runs: int, steps: int, mode: str) -> SweepSpec:
                        system=system)
 
 
-def on_cluster(spec: SweepSpec, out: Path, client: object) -> float:
+#: Way → the wall time of each run measured where it ran (``wall_time_s`` of its row) [s].
+INSIDE: dict[str, list[float]] = {}
+
+
+def on_cluster(spec: SweepSpec, out: Path, client: object, key: str) -> float:
+    from ccpp_cosim.sweep import read_table
+
     result = run_sweep(spec, out, client=client, progress=False, keep="none", check=False)
-    assert result.failed == 0 and result.ran == result.total
+    if result.failed or result.ran != result.total:
+        from ccpp_cosim.sweep import read_table
+
+        messages = sorted(set(read_table(result.table)["message"]) - {""})
+        raise SystemExit(f"{result.failed} of {result.total} runs failed (ran {result.ran}): "
+                         f"{'; '.join(messages)[:400]}")
+    INSIDE.setdefault(key, []).extend(read_table(result.table)["wall_time_s"].tolist())
     return result.wall_time
 
 
@@ -83,19 +98,21 @@ def _warm(_: int) -> None:
     import ccpp_cosim.sweep.engine  # noqa: F401
 
 
-def _run_case(spec: SweepSpec, case: object, out: str) -> str:
-    return execute_run(spec.system, case.values, case.run_id, spec.mode, spec.figures, out, None,
-                       "none")["status"]
+def _run_case(spec: SweepSpec, case: object, out: str) -> tuple[str, float]:
+    row = execute_run(spec.system, case.values, case.run_id, spec.mode, spec.figures, out, None,
+                      "none")
+    return row["status"], row["wall_time_s"]
 
 
-def plain_processes(spec: SweepSpec, out: Path, pool: ProcessPoolExecutor) -> float:
+def plain_processes(spec: SweepSpec, out: Path, pool: ProcessPoolExecutor, key: str) -> float:
     """The same runs on a pool of plain processes (no Dask); with one process, the runs one
     after the other in one process, the serial reference."""
     start = time.perf_counter()
     cases = spec.runs()
-    statuses = list(pool.map(_run_case, [spec] * len(cases), cases,
-                             [str(out / "runs" / c.run_id) for c in cases]))
-    assert statuses == ["ok"] * len(cases)
+    rows = list(pool.map(_run_case, [spec] * len(cases), cases,
+                         [str(out / "runs" / c.run_id) for c in cases]))
+    assert [status for status, _ in rows] == ["ok"] * len(cases)
+    INSIDE.setdefault(key, []).extend(wall for _, wall in rows)
     return time.perf_counter() - start
 
 
@@ -135,10 +152,11 @@ def main() -> None:
                     list(single.map(_warm, range(1)))
                     for k in range(args.repeat):
                         ways = {
-                            "serial": lambda: plain_processes(spec, work / f"serial-{k}", single),
-                            "one": lambda: on_cluster(spec, work / f"one-{k}", one_worker),
-                            "two": lambda: on_cluster(spec, work / f"two-{k}", two_workers),
-                            "pool": lambda: plain_processes(spec, work / f"pool-{k}", pool),
+                            "serial": lambda: plain_processes(spec, work / f"serial-{k}", single,
+                                                              "serial"),
+                            "one": lambda: on_cluster(spec, work / f"one-{k}", one_worker, "one"),
+                            "two": lambda: on_cluster(spec, work / f"two-{k}", two_workers, "two"),
+                            "pool": lambda: plain_processes(spec, work / f"pool-{k}", pool, "pool"),
                         }
                         for key, way in ways.items():
                             wall, cpu = timed(way)
@@ -166,7 +184,7 @@ def main() -> None:
               f"{cpu[key] / n * 1e3:14.1f}")
     print(f"cluster start-up (not in the walls): 1 worker {start_one:.2f} s, "
           f"2 workers {start_two:.2f} s")
-    print(f"speed-up 2 workers / 1 worker:   {one / two:.2f}x (target >= 1.7x)")
+    print(f"speed-up 2 workers / 1 worker:   {one / two:.2f}x (target >= 1.8x)")
     print(f"speed-up 2 workers / serial:     {serial_time / two:.2f}x")
     print(f"speed-up 2 plain processes / serial: {serial_time / pool_time:.2f}x (what the "
           f"machine's free cores allow now; 1-min load {load_before:.1f} before, "
@@ -174,6 +192,13 @@ def main() -> None:
     print(f"dask 2 workers / 2 plain processes: {two / pool_time:.3f}x")
     print(f"dask 1 worker / serial:          {one / serial_time:.3f}x; per-run overhead "
           f"{(one - serial_time) / n * 1e3:+.1f} ms of {serial_time / n * 1e3:.1f} ms per run")
+    inside_plain = statistics.median(INSIDE["serial"])
+    inside_worker = statistics.median(INSIDE["one"])
+    print(f"one run inside a worker (median of its own wall time): {inside_worker * 1e3:.1f} ms "
+          f"against {inside_plain * 1e3:.1f} ms in a plain loop: "
+          f"{(inside_worker / inside_plain - 1) * 100:+.1f} % (target <= 5 %)")
+    print(f"runs per minute: serial {60 * n / serial_time:.0f}, dask 1 worker {60 * n / one:.0f}, "
+          f"dask 2 workers {60 * n / two:.0f}")
     print(f"CPU per run, dask 2 workers / serial: {cpu['two'] / cpu['serial']:.3f}x "
           f"(overhead {(cpu['two'] - cpu['serial']) / n * 1e3:+.1f} ms CPU per run, client, "
           f"scheduler and workers together)")
