@@ -54,13 +54,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="do not align steps to the wall clock (for a lockstep emulator)")
 
 
-def _default_panels(signals: list[str]) -> list[list[str]]:
-    panels: dict[str, list[str]] = {}
-    for signal in signals:
-        panels.setdefault(signal.partition(".")[0], []).append(signal)
-    return [group[i:i + 6] for group in panels.values() for i in range(0, len(group), 6)][:8]
-
-
 def _setting(text: str) -> tuple[str, object]:
     """(name, value) of a ``--set NAME=VALUE``; the value parsed as a TOML value, else text."""
     import tomllib
@@ -158,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
     from ccpp_cosim import systems
     from ccpp_cosim.master import Simulation
     from ccpp_cosim.master.interrupts import catching_interrupts
-    from ccpp_cosim.master.plot import plot_spec
+    from ccpp_cosim.master.plot import default_panels, plot_spec
     from ccpp_cosim.master.records import can_create, explicit_out, new_run_folder, point_latest
     from ccpp_cosim.master.spec import PlotSpec
 
@@ -204,9 +197,13 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_plots:
         figures = list(spec.plots)
         if not figures or args.plot == "":
-            figures.append(PlotSpec(spec.name, tuple(map(tuple, _default_panels(
-                [s for s, kind in zip(result.signals, simulation.recorded_columns)
-                 if kind[0] != "String"])))))
+            numeric = [(s, u) for s, u, kind in zip(result.signals, simulation.recorded_units,
+                                                     simulation.recorded_columns)
+                       if kind[0] != "String"]
+            groups = default_panels([s for s, _ in numeric], [u for _, u in numeric])
+            figures += [PlotSpec(f"{spec.name} ({k} of {len(groups)})" if len(groups) > 1
+                                 else spec.name, tuple(map(tuple, panels)))
+                        for k, panels in enumerate(groups, start=1)]
         for k, plot in enumerate(figures, start=1):
-            print(f"plot: {plot_spec(result.csv, plot, out / f'{spec.name}-{k}.png')}")
+            print(f"plot: {plot_spec(result.csv, plot, out / f'{spec.name}-{k}.png', spec.events)}")
     return 0

@@ -390,6 +390,16 @@ class Simulation:
         kind, index = self.slot[(component, variable)]
         self.buses[kind][index] = value
 
+    def _full_rate_steps(self) -> tuple[int, int]:
+        """The completed-step counts whose rows [outputs] full_rate writes whatever the
+        decimation ((1, 0): none)."""
+        window = self.system.full_rate
+        if window is None:
+            return 1, 0
+        h, t0 = self.system.step, self.system.start_time
+        return (max(1, math.ceil((window[0] - t0) / h - 1e-9)),
+                math.floor((window[1] - t0) / h + 1e-9))
+
     def run(self, out_dir: Path, progress: bool = True, pacer: Pacer | None = None,
             on_step: Callable[[float], None] | None = None, parquet: bool = False) -> RunResult:
         """Run to the stop time, writing ``<out_dir>/<system name>.csv`` and ``run.json``
@@ -435,6 +445,7 @@ class Simulation:
                 if pacer is not None:
                     pacer.start()
                 decimation = system.decimation
+                full_from, full_to = self._full_rate_steps()
                 advance, write, received = self.advance, writer.write, interrupts.received
                 for k in range(n_steps):
                     reached = advance(k, n_steps)
@@ -444,14 +455,16 @@ class Simulation:
                         break
                     time = reached
                     done = k + 1
-                    if done % decimation == 0 or done == n_steps:
+                    written = (done % decimation == 0 or done == n_steps
+                               or full_from <= done <= full_to)
+                    if written:
                         write(time)
                     if on_step is not None:
                         on_step(time)
                     if pacer is not None:
                         pacer.wait(time)
                     if received:
-                        if done % decimation and done != n_steps:
+                        if not written:
                             write(time)  # the last completed step, between decimated rows
                         raise SimulationInterrupted(time)
                     if done % chunk == 0:

@@ -96,6 +96,8 @@ class SystemSpec:
     events: tuple[Event, ...] = ()
     outputs: tuple[str, ...] = ()  # empty: every output of every component
     decimation: int = 1
+    #: (start, stop) [s] within which every step is written whatever the decimation.
+    full_rate: tuple[float, float] | None = None
     plots: tuple[PlotSpec, ...] = ()
     description: str = ""
     hil: HilSpec | None = None
@@ -288,6 +290,18 @@ def parse_system(data: dict[str, Any], path: Path | None = None) -> SystemSpec:
     decimation = outputs_raw.get("decimation", 1)
     if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
         raise SystemFileError(path, "outputs.decimation", f"{decimation!r} must be a whole number ≥ 1")
+    unknown = set(outputs_raw) - {"signals", "decimation", "full_rate"}
+    if unknown:
+        raise SystemFileError(path, f"outputs.{sorted(unknown)[0]}", "unknown key")
+    full_rate = outputs_raw.get("full_rate")
+    if full_rate is not None:
+        if (not isinstance(full_rate, list) or len(full_rate) != 2
+                or not all(isinstance(t, (int, float)) and not isinstance(t, bool)
+                           and math.isfinite(t) for t in full_rate)
+                or full_rate[0] >= full_rate[1]):
+            raise SystemFileError(path, "outputs.full_rate", f"{full_rate!r} must be [start, "
+                                  "stop] in s, start before stop")
+        full_rate = (float(full_rate[0]), float(full_rate[1]))
 
     hil = None
     if "hil" in data:
@@ -316,6 +330,7 @@ def parse_system(data: dict[str, Any], path: Path | None = None) -> SystemSpec:
         events=tuple(events),
         outputs=tuple(signals),
         decimation=decimation,
+        full_rate=full_rate,
         plots=_plots(data.get("plots", []), path),
         hil=hil,
         path=path,
