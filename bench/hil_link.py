@@ -12,8 +12,14 @@ and scheduling latency come on top, so the figures are conservative. Not modelle
 byte-by-byte arrival inside a frame (frames are decoded whole) and USB-serial adapter latency
 (1 ms per transfer on FTDI chips unless the latency timer is lowered; add it for a real rig).
 
+The same cases run against the rig firmware itself (``rig-emulator --firmware``: the sketch
+compiled for the host, real time, its pins driven by the stand-in plant). It cannot model the
+UART's wire time (a pty has none), so it is compared with the emulator at the pty's own speed
+(baud "pty") in the same run.
+
 Run: ``python bench/hil_link.py [--seconds S]``. Targets: 100 Hz at 115200 baud and 500 Hz at
-1 Mbaud with < 1 % deadline misses on an idle machine.
+1 Mbaud with < 1 % deadline misses on an idle machine. A miss is a step the pacer released more
+than its tolerance (0.5 ms) after the deadline, wherever the lateness arose.
 """
 
 from __future__ import annotations
@@ -41,10 +47,12 @@ def exchange_bytes() -> int:
             + len(encode_frame(Frame(MsgType.TELEMETRY, 1, 1, telemetry.pack()))))
 
 
-def start_emulator(baud: int, seconds: float) -> tuple[subprocess.Popen, str]:
+def start_rig(rig: str, baud: int, seconds: float) -> tuple[subprocess.Popen, str]:
+    """The emulator (wire time at ``baud``; 0: the pty's own) or the host-built firmware."""
+    options = (["--firmware", "--clock", "realtime"] if rig == "firmware"
+               else ["--baud", str(baud)])
     process = subprocess.Popen([sys.executable, "-m", "ccpp_cosim.cli", "rig-emulator", "--pty",
-                                "--baud", str(baud),
-                                "--stand-in", "--duration", str(seconds)],
+                                *options, "--stand-in", "--duration", str(seconds)],
                                cwd=REPO, text=True, stdout=subprocess.PIPE,
                                stderr=subprocess.DEVNULL)
     device = process.stdout.readline().strip()
@@ -54,11 +62,11 @@ def start_emulator(baud: int, seconds: float) -> tuple[subprocess.Popen, str]:
     return process, device
 
 
-def run_case(baud: int, rate: float | None, seconds: float) -> dict[str, float]:
+def run_case(rig: str, baud: int, rate: float | None, seconds: float) -> dict[str, float]:
     """Paced at ``rate`` [Hz] (None: as fast as the link goes) for ``seconds`` of wall time."""
-    process, device = start_emulator(baud, seconds + 15.0)
+    process, device = start_rig(rig, baud, seconds + 15.0)
     try:
-        proxy = HardwareProxy(port=device, baudrate=baud, emulate_wire_time=False,
+        proxy = HardwareProxy(port=device, baudrate=baud or 115200, emulate_wire_time=False,
                               timeout=0.05, retries=0, max_link_errors=1000)
         proxy.initialize(0.0)
         proxy.set_values({"v_ref": 4.0, "enable": True, "pulse_rate_1": 200.0,
@@ -82,30 +90,36 @@ def run_case(baud: int, rate: float | None, seconds: float) -> dict[str, float]:
         process.terminate()
         process.wait(10)
     report = pacer.report() if pacer else None
-    return {"baud": baud, "target": rate or 0.0, "steps": steps, "rate": steps / elapsed,
+    return {"rig": rig, "baud": baud, "target": rate or 0.0, "steps": steps,
+            "rate": steps / elapsed,
             "misses": report.late_steps if report else 0, "failed": failed,
             "miss_pct": 100 * report.late_fraction if report else 0.0,
             "worst_late_ms": 1e3 * report.worst_lateness if report else 0.0,
             "rt_mean_ms": 1e3 * statistics.fmean(round_trips),
             "rt_max_ms": 1e3 * max(round_trips),
-            "wire_ms": 1e3 * wire_time(exchange_bytes(), baud)}
+            "wire_ms": 1e3 * wire_time(exchange_bytes(), baud) if baud else 0.0}
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seconds", type=float, default=4.0, help="wall time per paced case")
     args = parser.parse_args()
-    cases = [(115200, 100.0), (1_000_000, 500.0), (115200, None), (1_000_000, None),
-             (115200, 500.0)]
-    print(f"{'baud':>8} {'target Hz':>9} {'steps':>6} {'rate Hz':>8} {'misses':>7} "
+    cases = [("emulator", 115200, 100.0), ("emulator", 1_000_000, 500.0),
+             ("emulator", 115200, None), ("emulator", 1_000_000, None),
+             ("emulator", 115200, 500.0),
+             ("emulator", 0, 100.0), ("firmware", 0, 100.0),
+             ("emulator", 0, 500.0), ("firmware", 0, 500.0),
+             ("emulator", 0, None), ("firmware", 0, None)]
+    print(f"{'rig':>8} {'baud':>8} {'target Hz':>9} {'steps':>6} {'rate Hz':>8} {'misses':>7} "
           f"{'miss %':>7} {'worst late ms':>13} {'RTT mean ms':>11} {'RTT max ms':>10} "
           f"{'wire ms':>8} {'failed':>6}")
-    for baud, rate in cases:
-        r = run_case(baud, rate, args.seconds)
+    for rig, baud, rate in cases:
+        r = run_case(rig, baud, rate, args.seconds)
         target = f"{r['target']:.0f}" if rate else "max"
-        print(f"{r['baud']:>8} {target:>9} {r['steps']:>6} {r['rate']:>8.1f} {r['misses']:>7} "
-              f"{r['miss_pct']:>7.2f} {r['worst_late_ms']:>13.3f} {r['rt_mean_ms']:>11.3f} "
-              f"{r['rt_max_ms']:>10.3f} {r['wire_ms']:>8.3f} {r['failed']:>6}", flush=True)
+        print(f"{r['rig']:>8} {r['baud'] or 'pty':>8} {target:>9} {r['steps']:>6} "
+              f"{r['rate']:>8.1f} {r['misses']:>7} {r['miss_pct']:>7.2f} "
+              f"{r['worst_late_ms']:>13.3f} {r['rt_mean_ms']:>11.3f} {r['rt_max_ms']:>10.3f} "
+              f"{r['wire_ms']:>8.3f} {r['failed']:>6}", flush=True)
     print(f"wire ms: UART time of one command + telemetry exchange ({exchange_bytes()} bytes, "
           "8N1); "
           "115200 baud cannot carry 500 Hz (last line, shown for contrast).")
