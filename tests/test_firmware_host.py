@@ -63,8 +63,8 @@ def start(link: Link, watchdog_ms: int = 2000) -> Identity:
 
 
 def command(link: Link, step: int, v_ref_mv: int = 4000, rate_mpps: int = 200_000,
-            enable: bool = True) -> Telemetry:
-    payload = Command(v_ref_mv, enable, 1, (rate_mpps, 0, 0), (1, 0, 0), step, DT_US_STEP).pack()
+            enable: bool = True, dt_us: int = DT_US_STEP) -> Telemetry:
+    payload = Command(v_ref_mv, enable, 1, (rate_mpps, 0, 0), (1, 0, 0), step, dt_us).pack()
     reply = link.request(MsgType.COMMAND, payload, {MsgType.TELEMETRY}, 1.0)
     assert reply is not None and reply.type == MsgType.TELEMETRY, reply
     return Telemetry.unpack(reply.payload)
@@ -146,6 +146,27 @@ def test_the_firmware_applies_the_limit_vectors(binary) -> None:
                 assert Nack.unpack(reply.payload).code == NackCode.BAD_VALUE
 
 
+def test_in_real_time_the_firmware_clock_and_plant_follow_the_wall_clock(binary) -> None:
+    plant = StandInPlant(GAIN, TAU, POT_PER_PULSE, POT_0)
+    with FirmwareRig(plant, lockstep=False, binary=binary) as rig, Link(rig.device) as link:
+        identity = start(link)
+        assert identity.capabilities == 0                  # a real rig: no lockstep
+        first = command(link, 1, dt_us=1000)                 # lockstep would count 1 ms each
+        wall = time.perf_counter()
+        for k in range(30):
+            time.sleep(0.01)
+            last = command(link, k + 2, dt_us=1000)
+        wall = time.perf_counter() - wall
+        rig_dt = (last.time_us - first.time_us) * 1e-6
+        assert wall > 0.3 and rig_dt == pytest.approx(wall, abs=0.1)   # the wall's, not 31 ms
+        # 200 pulse/s over that time, as the stand-in integrates them (the plant follows the
+        # clock in 1 ms exchanges, so it may trail by one)
+        travel = last.v_pot_mv[0] - first.v_pot_mv[0]
+        assert travel == pytest.approx(1000 * POT_PER_PULSE * 200 * rig_dt,
+                                       abs=2 * ADC_MV + 1000 * POT_PER_PULSE * 200 * 0.002)
+        assert last.state == RigState.RUNNING
+
+
 def test_the_firmware_watchdog_trips_when_the_host_stops_reading(binary) -> None:
     with firmware(binary) as rig, Link(rig.device) as link:
         start(link, watchdog_ms=200)
@@ -196,6 +217,8 @@ def summary(frame: Frame) -> tuple:
     elif frame.type == MsgType.NACK:
         nack = Nack.unpack(frame.payload)
         body = (nack.request, nack.code, nack.state, nack.faults)
+    elif frame.type == MsgType.COUNTERS:        # what each counts on garbage may differ
+        body = (len(frame.payload),)
     return (frame.type, frame.ack, *body)
 
 
@@ -224,8 +247,8 @@ def fuzz_actions(seed: int, n: int) -> Iterator[tuple[bytes, float]]:
         kind = "hello" if index == 0 else rng.choices(
             ("hello", "arm", "safe", "clear", "heartbeat", "command", "bad_command",
              "retry", "bad_length", "unknown", "corrupt", "garbage", "duplicate", "oversize",
-             "gap", "late"),
-            (3, 12, 2, 10, 3, 30, 3, 4, 2, 2, 3, 2, 2, 1, 2, 2))[0]
+             "gap", "late", "counters"),
+            (3, 12, 2, 10, 3, 30, 3, 4, 2, 2, 3, 2, 2, 1, 2, 2, 2))[0]
         wait = 1.0
         if kind in ("duplicate", "corrupt", "garbage", "oversize", "late") and last:
             wait = 0.03                               # no reply is due
@@ -241,9 +264,9 @@ def fuzz_actions(seed: int, n: int) -> Iterator[tuple[bytes, float]]:
                             rng.choice((2000, 5000, 0, WATCHDOG_MS.min - 1, WATCHDOG_MS.max + 1,
                                         65535))).pack()
             frame = Frame(MsgType.HELLO, frame_seq, 0, payload)
-        elif kind in ("arm", "safe", "clear", "heartbeat"):
+        elif kind in ("arm", "safe", "clear", "heartbeat", "counters"):
             msg = {"arm": MsgType.ARM, "safe": MsgType.SAFE, "clear": MsgType.CLEAR_FAULT,
-                   "heartbeat": MsgType.HEARTBEAT}[kind]
+                   "heartbeat": MsgType.HEARTBEAT, "counters": MsgType.GET_COUNTERS}[kind]
             frame = Frame(msg, frame_seq, 0)
         elif kind in ("command", "bad_command", "retry", "gap", "late"):
             if kind != "retry":
