@@ -333,13 +333,7 @@ def parse_sweep(data: dict[str, Any], path: Path | None = None,
     if unknown:
         raise SweepFileError(path, sorted(unknown)[0],
                              f"unknown section (known: {', '.join(sorted(_TOP_KEYS))})")
-    head = data.get("sweep", {})
-    if not isinstance(head, dict):
-        raise SweepFileError(path, "sweep", "must be a table")
-    unknown = set(head) - _SWEEP_KEYS
-    if unknown:
-        raise SweepFileError(path, f"sweep.{sorted(unknown)[0]}",
-                             f"unknown key (known: {', '.join(sorted(_SWEEP_KEYS))})")
+    head = _known_table(data.get("sweep", {}), "sweep", _SWEEP_KEYS, path)
     if system is None:
         if ("system" in head) == ("scenario" in head):
             raise SweepFileError(path, "sweep.system", "give 'system' or 'scenario' (one of them)")
@@ -432,16 +426,22 @@ def parse_sweep(data: dict[str, Any], path: Path | None = None,
         axes=axes, sampled=sampled, cases=tuple(cases), figures=tuple(figures), path=path)
 
 
+def _known_table(raw: Any, item: str, known: set[str], path: Path | None) -> dict[str, Any]:
+    """``raw`` if it is a table of known keys, else SweepFileError naming the first unknown."""
+    if not isinstance(raw, dict):
+        raise SweepFileError(path, item, "must be a table")
+    unknown = set(raw) - known
+    if unknown:
+        raise SweepFileError(path, f"{item}.{sorted(unknown)[0]}",
+                             f"unknown key (known: {', '.join(sorted(known))})")
+    return raw
+
+
 def _plots(raw: Any, axes: tuple[Axis, ...], figures: list[Figure], path: Path | None
            ) -> dict[str, Any]:
     """The [plots] table, checked: ``lines_by`` one of two or more axes, ``reference`` a table
     naming a ``module:function`` and one of the figures."""
-    if not isinstance(raw, dict):
-        raise SweepFileError(path, "plots", "must be a table")
-    unknown = set(raw) - _PLOT_KEYS
-    if unknown:
-        raise SweepFileError(path, f"plots.{sorted(unknown)[0]}",
-                             f"unknown key (known: {', '.join(sorted(_PLOT_KEYS))})")
+    _known_table(raw, "plots", _PLOT_KEYS, path)
     names = [a.name for a in axes if len(a.values) > 1]
     if "lines_by" in raw and (raw["lines_by"] not in names or len(names) < 2):
         raise SweepFileError(path, "plots.lines_by", f"{raw['lines_by']!r} must be one of two or "
