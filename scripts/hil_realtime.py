@@ -1,0 +1,111 @@
+"""A paced run of the default system against a rig that runs in real time, compared with the
+all-simulated run: does the HIL configuration hold the speed within the README's tolerance?
+
+The rig is ``ccpp-cosim rig-emulator --clock realtime`` (the plant follows the wall clock, as a
+real rig's does; the telemetry is sampled when a command arrives) or, with ``--rig firmware``, the
+rig firmware compiled for the host in real time. The same system, with the same controller
+settings, is run all-simulated for the reference. Printed: the speed over the settled part of
+both runs (mean, standard deviation, largest deviation from the setpoint), the link's round trip
+and the pacing report; the verdict is the largest settled deviation of the HIL speed from the
+simulated run's mean against 1 % of the setpoint.
+
+Run: ``python scripts/hil_realtime.py [--seconds 60] [--rig emulator|firmware] [--baud 115200]
+[--step 0.01] [--set controller.speed_kp=0.0011 ...]``. Needs an otherwise idle machine: a host
+that cannot keep real time shows up as late steps, and so does its effect on the loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ccpp_cosim import systems
+from ccpp_cosim.hw.pacing import WallClockPacer
+from ccpp_cosim.master import Simulation, load_system, read_results
+from ccpp_cosim.master.hil import swap_in_proxy
+from ccpp_cosim.master.spec import apply_values
+
+REPO = Path(__file__).resolve().parents[1]
+SETPOINT_RPM = 450.0
+TOLERANCE = 0.01          # of the setpoint (README)
+SETTLE_S = 2.0            # s: the spin-up is over
+
+
+def start_rig(rig: str, baud: int, seconds: float) -> tuple[subprocess.Popen, str]:
+    options = ["--firmware"] if rig == "firmware" else (["--baud", str(baud)] if baud else [])
+    process = subprocess.Popen([sys.executable, "-m", "ccpp_cosim.cli", "rig-emulator", "--pty",
+                                "--clock", "realtime", *options, "--duration", str(seconds)],
+                               cwd=REPO, text=True, stdout=subprocess.PIPE,
+                               stderr=subprocess.DEVNULL)
+    device = process.stdout.readline().strip()
+    if not device.startswith("/dev/"):
+        process.kill()
+        raise SystemExit("hil_realtime: the rig did not start")
+    return process, device
+
+
+def settled(rows: dict, speed: str) -> np.ndarray:
+    return rows[speed][rows["time"] > SETTLE_S]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seconds", type=float, default=60.0, help="simulated = wall time [s]")
+    parser.add_argument("--rig", choices=("emulator", "firmware"), default="emulator")
+    parser.add_argument("--baud", type=int, default=115200,
+                        help="UART wire time the emulator models (0: the pty's own)")
+    parser.add_argument("--step", type=float, default=None,
+                        help="communication step with the rig [s] (default: [hil] step)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a parameter for both runs, e.g. controller.speed_kp=0.0011")
+    args = parser.parse_args()
+    values = {}
+    for item in args.set:
+        name, _, value = item.partition("=")
+        values[name.strip()] = float(value)
+    spec = load_system(systems.resolve(None)).with_changes(stop_time=args.seconds)
+    spec = apply_values(spec, values, source="--set") if values else spec
+    with tempfile.TemporaryDirectory() as out:
+        simulated = read_results(Simulation(spec, mode="in-process").run(
+            Path(out) / "sim", progress=False).csv)[0]
+        process, device = start_rig(args.rig, args.baud, args.seconds + 60.0)
+        try:
+            hil_spec = swap_in_proxy(spec, device, **({"baudrate": args.baud} if args.baud else {}))
+            if args.step:
+                hil_spec = hil_spec.with_changes(step=args.step)
+            if hil_spec.outputs:
+                hil_spec = hil_spec.with_changes(outputs=hil_spec.outputs + ("rig.round_trip",))
+            pacer = WallClockPacer()
+            result = Simulation(hil_spec, mode="fmu").run(Path(out) / "hil", progress=False,
+                                                          pacer=pacer)
+            hil = read_results(result.csv)[0]
+        finally:
+            process.terminate()
+            process.wait(10)
+    sim_speed, hil_speed = settled(simulated, "bldc.hall_speed_rpm"), settled(hil, "rig.hall_speed_rpm")
+    reference = sim_speed.mean()
+    for name, speed in (("all-simulated", sim_speed), (f"HIL ({args.rig})", hil_speed)):
+        print(f"{name:>16}: speed after {SETTLE_S:g} s mean {speed.mean():.2f} rpm, std "
+              f"{speed.std():.2f}, largest deviation from {SETPOINT_RPM:g} rpm "
+              f"{np.abs(speed - SETPOINT_RPM).max():.2f}")
+    deviation = np.abs(hil_speed - reference).max()
+    round_trip = hil.get("rig.round_trip")
+    if round_trip is not None:
+        print(f"round trip: mean {1e3 * round_trip[1:].mean():.2f} ms, max "
+              f"{1e3 * round_trip.max():.2f} ms")
+    print(f"pacing: {pacer.report().summary()}")
+    ok = deviation <= TOLERANCE * SETPOINT_RPM
+    print(f"largest deviation of the HIL speed from the simulated mean: {deviation:.2f} rpm "
+          f"({'within' if ok else 'OUTSIDE'} {100 * TOLERANCE:g} % of {SETPOINT_RPM:g} rpm)")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    from ccpp_cosim.master.components import exit_process
+
+    exit_process(main(), force=True)
