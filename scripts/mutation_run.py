@@ -207,8 +207,14 @@ def initialise(name: str, package: Package, session: Path, root: Path, sample: i
     excluded = re.compile("|".join(f"(?:{pattern})" for pattern in package.exclude_operators) or "$^")
     if session.exists():
         session.unlink()
-    with use_db(str(session), WorkDB.Mode.create) as db:
-        init([Path(path) for path in selection], db, {})
+    previous_cwd = Path.cwd()
+    os.chdir(root)                     # the relative module paths are the copy's, not the tree's
+    try:
+        with use_db(str(session), WorkDB.Mode.create) as db:
+            init([Path(path) for path in selection], db, {})
+    finally:
+        os.chdir(previous_cwd)
+    with use_db(str(session), WorkDB.Mode.open) as db:
         items = ordered(list(db.pending_work_items))
         skipped: dict[str, list[str]] = {"excluded operator": [], "outside the selected definitions": [],
                                          "inside a type annotation": []}
