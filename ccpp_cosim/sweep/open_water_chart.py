@@ -149,7 +149,7 @@ def plot_chart(chart: list[Curve], setting: str, unit: str, png: Path, title: st
     ax.set_xlabel("advance ratio J = V_A/(nD) [1]")
     ax.set_ylabel("K_T (—), 10·K_Q (– –), η₀ (···) [1]")
     ax.grid(True, alpha=0.3)
-    ax.legend(title=f"{setting}", fontsize=8, title_fontsize=8, loc="upper right")
+    ax.legend(title=setting.split(".")[-1], fontsize=8, title_fontsize=8, loc="upper right")
     ax.set_title(title or "open-water chart")
     return save_figure(fig, png)
 
