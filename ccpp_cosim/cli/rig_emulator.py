@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import signal
 import sys
 import time
 
@@ -109,6 +110,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def _serve_firmware(args: argparse.Namespace, plant) -> int:
     from ccpp_cosim.hw.firmware_host import FirmwareBuildError, FirmwareRig
 
@@ -124,6 +129,7 @@ def _serve_firmware(args: argparse.Namespace, plant) -> int:
     print(rig.device, flush=True)
     print(f"rig firmware (host build, {args.clock}) serving on {rig.device}; Ctrl-C stops",
           file=sys.stderr, flush=True)
+    signal.signal(signal.SIGTERM, _interrupt)   # a terminated server still stops its firmware
     try:
         end = None if args.duration is None else time.monotonic() + args.duration
         while (end is None or time.monotonic() < end) and rig.error is None:
