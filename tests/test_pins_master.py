@@ -6,8 +6,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from ccpp_cosim.master import (ConnectionCheckError, Simulation, parse_system, read_results,
+                               run_system)
 from ccpp_cosim.master.runner import RunResult
 
 
@@ -25,3 +28,32 @@ def test_real_time_factors_are_simulated_seconds_per_wall_second() -> None:
     assert run.stepping_real_time_factor == pytest.approx(2.5 / 3.0, rel=1e-15)
     assert result(0.0, 1.0, 0.0, 0.0).real_time_factor == math.inf
     assert result(0.0, 1.0, 2.0, 2.0).stepping_real_time_factor == math.inf
+
+
+def gain_system(**sections: object) -> dict:
+    data = {"system": {"name": "pins", "step": 0.1, "stop_time": 0.5},
+            "components": {"source": {"model": "ccpp_cosim.blocks:StepSource"},
+                           "gain": {"model": "ccpp_cosim.blocks:Gain", "parameters": {"k": 2.0}}},
+            "connections": [{"from": "source.y", "to": "gain.u"}]}
+    data.update(sections)
+    return data
+
+
+def test_a_recorded_input_can_be_plotted_but_a_parameter_cannot() -> None:
+    """docs/system-file.md: every plotted signal is a recorded input or output."""
+    ok = gain_system(outputs={"signals": ["gain.u", "gain.y"]},
+                     plots=[{"title": "t", "panels": [["gain.u", "gain.y"]]}])
+    Simulation(parse_system(ok), mode="in-process").close()
+    bad = gain_system(outputs={"signals": ["gain.u", "gain.y"]},
+                      plots=[{"title": "t", "panels": [["gain.k"]]}])
+    with pytest.raises(ConnectionCheckError) as caught:
+        Simulation(parse_system(bad), mode="in-process")
+    assert any("gain.k is a parameter, not an output" in problem for problem in caught.value.problems)
+
+
+def test_a_run_reports_its_steps_and_an_initialisation_inside_its_wall_time(tmp_path: Path) -> None:
+    result = run_system(parse_system(gain_system()), tmp_path, mode="in-process")
+    assert result.status == "ok" and result.steps == 5 and result.end_time == pytest.approx(0.5)
+    assert 0.0 <= result.init_time <= result.wall_time
+    rows = read_results(result.csv)[0]
+    np.testing.assert_allclose(rows["gain.y"], 2.0 * rows["source.y"], rtol=0, atol=0)
