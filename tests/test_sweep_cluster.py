@@ -128,9 +128,11 @@ class Deployment:
                 process.wait()
 
 
-@pytest.fixture
-def deployment(tmp_path: Path) -> Iterator[Deployment]:
-    cluster = Deployment(tmp_path / "cluster")
+@pytest.fixture(scope="module")
+def deployment(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]:
+    """One deployment for the module (starting one takes seconds); the test that kills a
+    worker leaves it whole again, its nanny having started a new worker process."""
+    cluster = Deployment(tmp_path_factory.mktemp("cluster"))
     try:
         yield cluster
     finally:
@@ -167,6 +169,9 @@ def test_a_worker_killed_mid_sweep_costs_only_its_run_in_flight(
     # killed. Only run 7 may be started twice; every finished run stays finished.
     spec = marked_sweep(8, held={7, 8})
     out = tmp_path / "out"
+    deployment.gate.unlink(missing_ok=True)
+    for marker in deployment.markers.iterdir():
+        marker.unlink()
     import threading
 
     outcome: dict[str, object] = {}
@@ -187,9 +192,8 @@ def test_a_worker_killed_mid_sweep_costs_only_its_run_in_flight(
         victim = deployment.marks()[7][0]
         assert deployment.marks()[8] != [victim]  # one held run on each worker
         os.kill(victim, signal.SIGKILL)
-        _wait(lambda: len(deployment.marks()[7]) == 2, "run 7 started again")
     finally:
-        deployment.gate.touch()
+        deployment.gate.touch()  # run 7 starts again on either worker, and runs through
         thread.join(60)
     assert "error" not in outcome, outcome.get("error")
     result = outcome["result"]
@@ -222,7 +226,9 @@ def test_fmus_are_shipped_to_workers_that_cannot_see_the_clients_build(
                         "parameters": {"lag.K": [0.5, 2.0, 3.0]},
                         "figures": {"y": {"signal": "lag.y", "kind": "final"}}},
                        system=parse_system(system))
-    result = run_sweep(spec, tmp_path / "out", client=deployment.client, progress=False)
+    # through the deployment's scheduler file, as a batch script hands it over
+    result = run_sweep(spec, tmp_path / "out", scheduler=str(deployment.scheduler_file),
+                       progress=False)
     table = read_table(result.table)
     assert list(table["status"]) == ["ok"] * 3, list(table["message"])
     np.testing.assert_allclose(table["y"], np.array([0.5, 2.0, 3.0]) * (1 - np.exp(-5.0)),

@@ -19,8 +19,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 2,
                         help="worker processes of the local cluster (one thread each)")
     parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                        help="use a running Dask scheduler (tcp://host:port) instead of a local "
-                             "cluster; its workers must see the same files")
+                        help="use a running Dask scheduler (tcp://host:port, or a scheduler "
+                             "file *.json) instead of a local cluster; FMUs are shipped to its "
+                             "workers, in-process model modules must be importable there")
     parser.add_argument("--mode", choices=("fmu", "in-process"), default=None,
                         help="override the sweep file's mode")
     parser.add_argument("--fmu-dir", type=Path, default=None,

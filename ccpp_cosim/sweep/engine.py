@@ -2,11 +2,12 @@
 
 By default a local cluster of worker processes with one thread each is started (Python FMUs
 never step in parallel threads: every call takes the interpreter's lock) and shut down at the
-end; ``scheduler`` connects to a running one instead (its workers must see the same files: the
-system, the FMU wrappers and the output folder). A run that fails becomes a row with
-``status = "error"`` and its message; the others go on. Each run writes into
-``<out>/runs/<run_id>/``, removed afterwards unless kept. Rerunning a sweep skips every run id
-already in ``<out>/results.csv``.
+end; ``scheduler`` connects to a running one instead. Runs stream through a bounded window:
+each row is written as its run finishes and the run's result released on the cluster. What
+workers need is shipped (FMUs) or checked on each (in-process modules), and kept run folders
+come back to ``<out>/runs/<run_id>/`` (:mod:`ccpp_cosim.sweep.workers`). A run that fails
+becomes a row with ``status = "error"`` and its message; the others go on. Rerunning a sweep
+skips every run id already in ``<out>/results.csv``.
 """
 
 from __future__ import annotations
@@ -156,7 +157,11 @@ def dask_client(n_workers: int | None = None, scheduler: str | None = None) -> I
     from dask.distributed import Client, LocalCluster
 
     if scheduler is not None:
-        with Client(scheduler, timeout="20s") as client:
+        where = ({"scheduler_file": scheduler} if scheduler.endswith(".json")
+                 else {"address": scheduler})
+        if "scheduler_file" in where and not Path(scheduler).is_file():
+            raise SweepFileError(None, "--scheduler", f"no scheduler file {scheduler}")
+        with Client(**where, timeout="20s") as client:
             client.register_plugin(_worker_housekeeping())
             yield client
         return
@@ -321,16 +326,18 @@ def _lost_run(case: Case, future: Any) -> dict[str, Any]:
             "message": f"task failed on the cluster: {type(error).__name__}: {error}"}
 
 
-def _prepare_workers(client: Any, spec: SweepSpec, fmu_dir: Path | None) -> SystemSpec:
+def _prepare_workers(client: Any, spec: SweepSpec, fmu_dir: Path | None,
+                     plugins: list[str]) -> SystemSpec:
     """FMUs shipped, what the workers must see checked on each, workers warmed; returns the
-    system to send with every run."""
+    system to send with every run; the plugins registered are appended to ``plugins``."""
     from ccpp_cosim.sweep import workers
 
-    system = workers.ship_fmus(client, spec.system, spec.mode, fmu_dir)
+    system, shipped = workers.ship_fmus(client, spec.system, spec.mode, fmu_dir)
+    plugins += [shipped] if shipped else []
     problem = workers.check_workers(client, workers.needed_on_workers(system, spec.mode))
     if problem is not None:
         raise SweepFileError(spec.path, "system", problem)
-    workers.warm_up(client, system, spec.mode)
+    plugins.append(workers.warm_up(client, system, spec.mode))
     return system
 
 
@@ -340,13 +347,25 @@ def _submit_all(client: Any, spec: SweepSpec, todo: list[Case], out_dir: Path,
     """Stream the runs through the cluster: at most a window of them submitted, each row
     written and its future released as it finishes, so that nothing finished lives only on
     a worker (a lost worker costs its run in flight, which Dask runs elsewhere)."""
+    from ccpp_cosim.sweep.workers import withdraw
+
+    plugins: list[str] = []
+    try:
+        return _stream(client, spec, _prepare_workers(client, spec, fmu_dir, plugins), todo,
+                       out_dir, table, ran_ids, keep, progress, start)
+    finally:
+        withdraw(client, plugins)
+
+
+def _stream(client: Any, spec: SweepSpec, system: SystemSpec, todo: list[Case], out_dir: Path,
+            table: ResultTable, ran_ids: list[str], keep: Keep, progress: bool,
+            start: float) -> int:
     from distributed import as_completed
 
     from ccpp_cosim.sweep.workers import run_on_worker, write_run_folder
 
     # The system goes with every task rather than scattered once: a scattered copy dies with
     # the workers that hold it (a run that crashes two workers would cancel every run after it).
-    system = _prepare_workers(client, spec, fmu_dir)
     batch = uuid.uuid4().hex[:8]  # task keys unique to this call, on a shared scheduler too
     upcoming = iter(todo)
     in_flight: dict[Any, Case] = {}

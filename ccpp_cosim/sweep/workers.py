@@ -66,12 +66,13 @@ def fmu_files(system: SystemSpec, mode: str, fmu_dir: Path | None) -> dict[str, 
 
 
 def ship_fmus(client: Any, system: SystemSpec, mode: str,
-              fmu_dir: Path | None) -> SystemSpec:
+              fmu_dir: Path | None) -> tuple[SystemSpec, str | None]:
     """Send the system's FMUs to every worker of ``client`` (once: a plugin keyed by their
-    hash) and return the system to send with the runs, its FMUs named by hash."""
+    hash); returns the system to send with the runs, its FMUs named by hash, and the
+    plugin's name (None if there was nothing to ship)."""
     files = fmu_files(system, mode, fmu_dir)
     if not files:
-        return system
+        return system, None
     payload: dict[str, bytes] = {}
     names: dict[str, str] = {}
     for component, path in files.items():
@@ -80,10 +81,11 @@ def ship_fmus(client: Any, system: SystemSpec, mode: str,
         payload[f"{digest}/{path.name}"] = data
         names[component] = f"{SHIPPED}{digest}/{path.name}"
     key = hashlib.sha256("".join(sorted(payload)).encode()).hexdigest()[:12]
-    client.register_plugin(ShippedFmus(payload), name=f"ccpp-cosim-fmus-{key}")
+    name = f"ccpp-cosim-fmus-{key}"
+    client.register_plugin(ShippedFmus(payload), name=name)
     components = tuple(dataclasses.replace(spec, fmu=names[spec.name])
                        if spec.name in names else spec for spec in system.components)
-    return system.with_changes(components=components)
+    return system.with_changes(components=components), name
 
 
 class ShippedFmus(WorkerPlugin):
@@ -247,6 +249,23 @@ class WarmUp(WorkerPlugin):
         finally:
             shutil.rmtree(folder, ignore_errors=True)
 
-def warm_up(client: Any, system: SystemSpec, mode: str) -> None:
-    key = hashlib.sha256(repr((system, mode)).encode()).hexdigest()[:12]
-    client.register_plugin(WarmUp(system, mode), name=f"ccpp-cosim-warm-{key}")
+def warm_up(client: Any, system: SystemSpec, mode: str) -> str:
+    """Warm every worker, present or joining, for this system; returns the plugin's name."""
+    name = f"ccpp-cosim-warm-{hashlib.sha256(repr((system, mode)).encode()).hexdigest()[:12]}"
+    client.register_plugin(WarmUp(system, mode), name=name)
+    return name
+
+
+def withdraw(client: Any, names: list[str]) -> None:
+    """The sweep's plugins off the scheduler at its end, so that workers joining a long-lived
+    cluster later do not get every past sweep's FMUs and warm-up; the kept FMU instances
+    freed on every worker."""
+    try:
+        client.run(release_warm_components)
+    except Exception:  # noqa: BLE001 - a cluster already gone has nothing to free
+        pass
+    for name in names:
+        try:
+            client.unregister_worker_plugin(name)
+        except Exception:  # noqa: BLE001 - a cluster already gone has nothing to withdraw
+            pass
