@@ -140,3 +140,18 @@ def test_bad_table_is_one_message(tmp_path: Path) -> None:
         read_polar_table(bad, "bad")
     with pytest.raises(ModelError, match="cannot read"):
         read_polar_table(tmp_path / "missing.csv", "missing")
+
+
+def test_the_fmu_reads_the_shipped_table_without_the_tool() -> None:
+    """The propeller FMU (its bundled package, the table in it) at airfoil = 3 and 10° rake,
+    towed by the open-water rig, against the loads called directly."""
+    from ccpp_cosim import api
+
+    values = {"propeller.airfoil": 3, "propeller.rake": 10.0, "rig.collective": 0.0,
+              "rig.cyclic_amplitude": 5.0, "rig.advance_ratio": 0.0}
+    results = api.run("open-water", values, mode="fmu")
+    rotor = geometry.underwater_ccpp().with_changes(airfoil=neuralfoil_naca0009(),
+                                                    rake=math.radians(10.0))
+    direct = loads.revolution_averaged(rotor, 20 * math.pi, 0.0, 0.0, 5.0, 0.0)
+    assert results["propeller.force_y_mean"][-1] == pytest.approx(direct.force_y, rel=1e-9)
+    assert results["propeller.moment_z_mean"][-1] == pytest.approx(direct.moment_z, rel=1e-9)
