@@ -199,6 +199,9 @@ def main() -> None:
           f"{(inside_worker / inside_plain - 1) * 100:+.1f} % (target <= 5 %)")
     print(f"runs per minute: serial {60 * n / serial_time:.0f}, dask 1 worker {60 * n / one:.0f}, "
           f"dask 2 workers {60 * n / two:.0f}")
+    print(f"CPU per run, dask 1 worker / serial: {cpu['one'] / cpu['serial']:.3f}x (per-run "
+          f"overhead {(cpu['one'] / cpu['serial'] - 1) * 100:+.1f} %, target <= 5 %; the "
+          f"steadier figure when other jobs share the cores)")
     print(f"CPU per run, dask 2 workers / serial: {cpu['two'] / cpu['serial']:.3f}x "
           f"(overhead {(cpu['two'] - cpu['serial']) / n * 1e3:+.1f} ms CPU per run, client, "
           f"scheduler and workers together)")
