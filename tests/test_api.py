@@ -53,7 +53,7 @@ def test_api_run_equals_the_master_run_and_writes_where_asked(tmp_path: Path) ->
 
 
 def test_built_in_system_by_name_and_the_dataframe() -> None:
-    pandas = pytest.importorskip("pandas")
+    import pandas   # in the test extra
     results = api.run("open-water", {"rig.advance_ratio": 0.3})
     frame = results.to_dataframe()
     assert isinstance(frame, pandas.DataFrame)
