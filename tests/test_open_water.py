@@ -62,10 +62,10 @@ def test_kt_at_zero_advance_matches_the_bollard_run_of_the_closed_loop(tmp_path:
     assert abs(reached - 20.0) < 0.2
 
     towed = _open_water(tmp_path, "towed", rpm=600.0, advance_ratio=0.0, collective=reached)
-    # Same collective and J = 0: the closed loop's speed ripple (±4 rpm) and the per-revolution
-    # loads it feeds are all that differ.
-    assert _final(towed, "rig.KT") == pytest.approx(kt_bollard, rel=5e-3)
-    assert _final(towed, "rig.KQ") == pytest.approx(kq_bollard, rel=5e-3)
+    # Same collective and J = 0: the closed loop's speed ripple (±4 rpm) moves each sample's
+    # Reynolds number a little, and that is all that differs (measured: 3e-8).
+    assert _final(towed, "rig.KT") == pytest.approx(kt_bollard, rel=1e-4)
+    assert _final(towed, "rig.KQ") == pytest.approx(kq_bollard, rel=1e-4)
 
 
 def test_efficiency_is_thrust_power_over_shaft_power_of_the_recorded_signals(

@@ -111,6 +111,45 @@ def test_an_event_value_sweep_scales_the_step_response(client: object, tmp_path:
     np.testing.assert_array_equal(table["before"], [0.0, 0.0])
 
 
+def _tasks_on_scheduler(dask_scheduler: object) -> int:
+    return len(dask_scheduler.tasks)
+
+
+def test_runs_stream_through_a_window_the_size_of_the_cluster(client: object,
+                                                              tmp_path: Path) -> None:
+    """40 runs on 2 single-thread workers: never more than the window (2 per thread) of tasks
+    on the scheduler or futures in the client, whatever the timing (the client releases a
+    finished run before it submits the next, on the same ordered stream), every row there."""
+    import threading
+
+    from ccpp_cosim.sweep.engine import WINDOW_PER_THREAD
+
+    window = WINDOW_PER_THREAD * sum(client.nthreads().values())
+    seen: list[tuple[int, int]] = []
+    running = threading.Event()
+    running.set()
+
+    def watch() -> None:
+        while running.is_set():
+            seen.append((client.run_on_scheduler(_tasks_on_scheduler), len(client.futures)))
+            time.sleep(0.01)
+
+    watcher = threading.Thread(target=watch)
+    watcher.start()
+    try:
+        spec = make_sweep({"lag.K": [1.0 + k for k in range(40)]}, stop=0.05)
+        result = run_sweep(spec, tmp_path, client=client, progress=False)
+    finally:
+        running.clear()
+        watcher.join()
+    assert (result.ran, result.failed) == (40, 0)
+    table = read_table(result.table)
+    np.testing.assert_allclose(table["y_end"], table["lag.K"] * (1 - math.exp(-0.5)), rtol=1e-9)
+    assert len(seen) > 5 and max(tasks for tasks, _ in seen) <= window
+    assert max(futures for _, futures in seen) <= window
+    assert max(tasks for tasks, _ in seen) >= 1  # the watch saw the sweep's tasks
+
+
 def test_a_failing_run_is_reported_and_the_others_finish(client: object, tmp_path: Path) -> None:
     spec = make_sweep({"lag.T": [0.1, -0.1, 0.2]}, stop=0.3)
     result = run_sweep(spec, tmp_path, client=client, progress=False)
