@@ -153,7 +153,7 @@ def main() -> None:
             result = Simulation(spec, mode=args.mode).run(Path(tmp) / name, progress=False)
             print(f"{name}: {result.end_time:g} s in {result.wall_time:.1f} s wall")
             for k, plot in enumerate(spec.plots, start=1):
-                png = plot_spec(result.csv, plot, FIGURES / f"{name}-{k}.png")
+                png = plot_spec(result.csv, plot, FIGURES / f"{name}-{k}.png", spec.events)
                 print(f"  {png.relative_to(ROOT)}")
             columns, _ = read_results(result.csv)
             report += [f"## {name}", ""] + numbers(name, columns, spec)
