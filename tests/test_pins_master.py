@@ -11,7 +11,10 @@ import pytest
 
 from ccpp_cosim.master import (ConnectionCheckError, Simulation, parse_system, read_results,
                                run_system)
+from ccpp_cosim.master.graph import gauss_seidel_order
 from ccpp_cosim.master.runner import RunResult
+from ccpp_cosim.master.spec import Connection
+from test_master_edges import edges_fmus  # noqa: F401  (the native edges FMU, built once per module)
 
 
 def result(start: float, end: float, wall: float, init: float) -> RunResult:
@@ -57,3 +60,31 @@ def test_a_run_reports_its_steps_and_an_initialisation_inside_its_wall_time(tmp_
     assert 0.0 <= result.init_time <= result.wall_time
     rows = read_results(result.csv)[0]
     np.testing.assert_allclose(rows["gain.y"], 2.0 * rows["source.y"], rtol=0, atol=0)
+
+
+def test_gauss_seidel_order_breaks_ties_by_declaration_order() -> None:
+    """graph.gauss_seidel_order's rule: each component after the ones feeding it, ties in the
+    order the system declares them."""
+    feeding = [Connection(("a", "y"), ("b", "u"))]
+    assert gauss_seidel_order(["c", "a", "b"], feeding) == ["c", "a", "b"]
+    assert gauss_seidel_order(["b", "c", "a"], feeding) == ["c", "a", "b"]
+
+
+def test_an_event_on_a_missing_variable_names_the_variable() -> None:
+    data = gain_system(events=[{"time": 0.2, "set": "gain.gian", "value": 3.0}])
+    with pytest.raises(ConnectionCheckError) as caught:
+        Simulation(parse_system(data), mode="in-process")
+    assert any("event at 0.2 s: gain has no variable 'gian'" in problem
+               for problem in caught.value.problems)
+
+
+def test_an_fmu_ends_a_multirate_run_too(edges_fmus: dict[str, Path], tmp_path: Path) -> None:
+    """tests/test_master_edges.py ends a single-rate run from the FMU; with a component at twice
+    the base step the master takes its general stepping path, where the request must count too."""
+    fmu = str(edges_fmus["variable"])
+    data = {"system": {"name": "edges", "step": 0.1, "stop_time": 1.0},
+            "components": {"a": {"fmu": fmu, "parameters": {"end_count": 5}},
+                           "slow": {"model": "ccpp_cosim.blocks:StepSource", "rate": 2}}}
+    result = run_system(parse_system(data), tmp_path)
+    assert result.status == "terminated" and result.steps == 5
+    assert "a asked to end the run at t = 0.5 s" in result.message
