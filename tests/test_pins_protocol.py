@@ -149,3 +149,38 @@ def test_decoded_messages_are_immutable_values(message) -> None:
     with pytest.raises(FrozenInstanceError):
         message.type = 5
     assert len({message, message}) == 1
+
+
+@pytest.mark.parametrize("length", range(0, 7))
+def test_a_frame_shorter_than_header_and_crc_is_refused_as_such(length: int) -> None:
+    """Header (5 bytes) + CRC (2): anything shorter is refused by its length, before the CRC."""
+    from ccpp_cosim.hw.protocol import unpack_frame
+
+    raw = bytes(range(1, 1 + length))
+    with pytest.raises(ProtocolError, match=f"frame of {length} bytes is shorter than header and CRC"):
+        unpack_frame(raw)
+
+
+def test_command_problem_accepts_every_actuator_direction_and_names_a_bad_one() -> None:
+    """PROTOCOL.md: direction_j i8 × 3 (+1/−1/0)."""
+    command = Command.from_si(1.0, True, 1, (1.0, 1.0, 1.0), (-1, 0, 1), 1, 0.001)
+    assert command.problem() is None
+    bad = Command(command.v_ref_mv, True, 1, command.pulse_rate_mpps, (0, 2, 0), 1, 1000)
+    assert bad.problem() == "direction_j[1] = 2 not +1/-1/0"
+
+
+def test_rig_time_keeps_the_last_count_before_the_wrap() -> None:
+    """time_us u32: 2^32 − 1 µs is the counter's last value; the next wraps to 0."""
+    last = Telemetry(2, 0, 2**32 - 1, 0, (0, 0, 0))
+    assert Telemetry.unpack(last.pack()).time_us == 2**32 - 1
+    assert Telemetry.unpack(Telemetry(2, 0, 2**32, 0, (0, 0, 0)).pack()).time_us == 0
+
+
+def test_si_limits_are_the_spec_ranges_times_the_quantisation() -> None:
+    assert protocol.V_REF_MAX == pytest.approx(spec_range("v_ref_mv")[1] * 1e-3, rel=1e-15)
+    assert protocol.PULSE_RATE_MAX == pytest.approx(spec_range("pulse_rate_mpps")[1] * 1e-3, rel=1e-15)
+
+
+def test_empty_flag_sets_are_zero() -> None:
+    assert int(Capability.NONE) == 0 and int(FaultFlag.NONE) == 0
+    assert Capability(0) is Capability.NONE and FaultFlag(0) is FaultFlag.NONE
