@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import shutil
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ import pytest
 from ccpp_cosim import systems
 from ccpp_cosim.master import Simulation, SimulationError, load_system, read_results
 from ccpp_cosim.master.hil import swap_in_proxy
+from ccpp_cosim.master.spec import apply_values
 
 from test_hw_proxy import start_cli_emulator, stop_cli_emulator
 
@@ -26,17 +28,25 @@ def default_system():
     return load_system(systems.resolve(None)).with_changes(stop_time=STOP)
 
 
+def hil_controller(system):
+    """The system with the controller settings its [hil] table gives the rig in the loop."""
+    return apply_values(system, {k: v for k, v in system.hil.parameters.items() if "." in k})
+
+
 @pytest.fixture(scope="module")
 def simulated(default_system, tmp_path_factory):
+    """The all-simulated run with the controller as the [hil] table sets it."""
     out = tmp_path_factory.mktemp("sim")
-    result = Simulation(default_system, mode="in-process").run(out, progress=False)
+    result = Simulation(hil_controller(default_system), mode="in-process").run(out,
+                                                                               progress=False)
     return read_results(result.csv)[0]
 
 
 def test_swap_keeps_the_controller_and_its_connections(default_system) -> None:
     swapped = swap_in_proxy(default_system, "/dev/null")
     assert [c.name for c in swapped.components] == ["controller", "rig"]
-    assert swapped.component("controller") == default_system.component("controller")
+    assert swapped.component("controller") == hil_controller(default_system).component(
+        "controller")                                  # the same FMU, the [hil] gains
     crossing = {(c.source, c.target) for c in default_system.connections
                 if (c.source[0] == "controller") != (c.target[0] == "controller")}
     expected = {tuple((end[0] if end[0] == "controller" else "rig", end[1]) for end in pair)
@@ -92,7 +102,8 @@ def test_link_loss_ends_the_run_with_every_step_before_it_on_disk(default_system
 def test_default_hil_step_is_a_serial_exchange_and_the_loop_still_holds_the_speed(
         default_system, tmp_path) -> None:
     spec = swap_in_proxy(default_system, "/dev/null")
-    assert spec.step == pytest.approx(0.01)  # 100 Hz: one 5.4 ms exchange at 115200 baud a step
+    assert spec.step == pytest.approx(0.002)  # 500 Hz: one 0.62 ms exchange at 1 Mbaud a step
+    assert spec.component("rig").parameters["baudrate"] == 1_000_000
     process, device = start_cli_emulator()
     try:
         spec = swap_in_proxy(default_system, device, timeout=1.0).with_changes(stop_time=1.0)
@@ -139,11 +150,50 @@ def test_the_firmware_in_the_loop_runs_safe_and_moves_the_actuators_as_the_emula
     assert abs(emulated["rig.V_pot_2"][-1] - emulated["rig.V_pot_2"][0]) > 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="issue #16: the default speed gains (tuned for 1 ms "
-                   "samples) limit-cycle at the 10 ms exchange with the firmware's Hall edge "
-                   "timing (about 430-520 rpm); HIL gains for the link's delay are still to do")
 def test_the_firmware_in_the_loop_holds_the_speed_within_the_tolerance(firmware_run) -> None:
+    # with the default speed gains at the old 10 ms exchange the firmware's Hall timing made the
+    # loop limit-cycle 430-520 rpm; the [hil] configuration (2 ms, its gains) holds it
     _, hil, _ = firmware_run
     t, speed = hil["time"], hil["rig.hall_speed_rpm"]
     settled = speed[(t > 0.6) & (t <= 1.0)]
     assert np.abs(settled - 450.0).max() < 0.01 * 450.0
+
+
+# ---------------------------------------------------------------- a real rig's delay
+
+SETTLE = 2.0    # s: spin-up and the pitch command at 1 s are over
+TOLERANCE = 0.01 * 450.0   # rpm: the README's 1 % of the setpoint
+
+
+@pytest.fixture(scope="module")
+def long_simulated(tmp_path_factory):
+    system = load_system(systems.resolve(None)).with_changes(stop_time=4.0)
+    result = Simulation(hil_controller(system), mode="in-process").run(
+        tmp_path_factory.mktemp("sim4"), progress=False)
+    rows = read_results(result.csv)[0]
+    return system, rows["bldc.hall_speed_rpm"][rows["time"] > SETTLE]
+
+
+def _delayed_rig_speed(spec, out):
+    """The settled speed with the emulator answering as a real rig (sensors at arrival)."""
+    _, rows, err = _hil_run(spec, out, "--sample-at-arrival")
+    assert "outputs safe" in err
+    return rows["rig.hall_speed_rpm"][rows["time"] > SETTLE]
+
+
+def test_with_a_real_rig_s_delay_the_hil_configuration_holds_the_speed(long_simulated,
+                                                                      tmp_path) -> None:
+    system, simulated_speed = long_simulated
+    speed = _delayed_rig_speed(system, tmp_path)           # [hil]: 2 ms, 1 Mbaud, its gains
+    assert abs(speed.mean() - simulated_speed.mean()) < TOLERANCE
+    assert speed.std() < TOLERANCE                          # no limit cycle
+    assert speed.std() < 1.5 * simulated_speed.std()
+
+
+def test_with_a_real_rig_s_delay_the_all_simulated_gains_swing(long_simulated, tmp_path) -> None:
+    # issue #16: the default gains through the old 10 ms exchange, the rig one step late: the
+    # 190-735 rpm the real-time emulator showed, here deterministic
+    system, _ = long_simulated
+    old = system.with_changes(hil=replace(system.hil, step=0.01, parameters={}))
+    speed = _delayed_rig_speed(old, tmp_path)
+    assert speed.std() > 10 * TOLERANCE

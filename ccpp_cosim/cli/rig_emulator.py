@@ -54,6 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plant-mode", type=int, choices=(0, 1, 2), default=None,
                         help="override the motor model: 0 switching, 1 average, 2 first-order "
                              "(default: as the system file says)")
+    parser.add_argument("--sample-at-arrival", action="store_true",
+                        help="lockstep, but each TELEMETRY is the sensors when the COMMAND arrives "
+                             "(a real rig's one-step delay, deterministically)")
     parser.add_argument("--firmware", action="store_true",
                         help="serve the rig firmware compiled for the host (needs gcc and g++; "
                              "pty only, no --baud, no fault injection)")
@@ -90,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     emulator = RigEmulator(channel, plant, lockstep=args.clock == "lockstep",
                            faults=fault_plan(args), baudrate=args.baud or None,
-                           watchdog_s=args.watchdog)
+                           watchdog_s=args.watchdog, sample_at_arrival=args.sample_at_arrival)
     print(channel.device, flush=True)
     what = "stand-in plant" if args.stand_in else f"plant of {args.system or 'the default system'}"
     print(f"rig emulator ({args.clock}, {what}) serving on "

@@ -4,7 +4,10 @@ It behaves as the firmware does (``firmware/ccpp_rig/``): the state machine of
 :mod:`ccpp_cosim.hw.states`, a watchdog that makes the outputs safe and enters FAULT when the host
 is silent, refusal of out-of-range commands. Its clock is either the wall clock (as a rig) or
 ``lockstep``: each new COMMAND advances the plant by the command's ``dt`` (repeated step indices
-do not advance it again), which makes HIL tests deterministic.
+do not advance it again), which makes HIL tests deterministic. ``sample_at_arrival`` makes a
+lockstep rig answer as a real rig does, with the sensors as they are when the COMMAND arrives
+(the state at the step's start, not its end): the loop then has a real rig's delay of one
+communication step, deterministically.
 
 Safety does not depend on the host or the plant: the watchdog runs in a timer thread of its own
 (it trips while the serve loop is reading, writing or stepping the plant); writes never block (a
@@ -192,7 +195,7 @@ class _Advance:
     """A lockstep COMMAND being stepped: plant time still to go [s], the request to answer."""
 
     remaining: float
-    request: Frame
+    request: Frame | None         # None: answered on arrival (sample_at_arrival)
 
 
 class RigEmulator:
@@ -207,8 +210,10 @@ class RigEmulator:
     def __init__(self, channel: PtyChannel | TcpChannel, plant: RigPlant, *,
                  lockstep: bool = True, faults: FaultPlan = FaultPlan(),
                  baudrate: int | None = None, rig_id: str = "ccpp-rig-emulator",
-                 serial_number: int = 1, watchdog_s: float = 0.5) -> None:
+                 serial_number: int = 1, watchdog_s: float = 0.5,
+                 sample_at_arrival: bool = False) -> None:
         self.channel: PtyChannel | TcpChannel | None = channel
+        self.sample_at_arrival = sample_at_arrival
         self.plant = plant
         self.lockstep = lockstep
         self.faults = faults
@@ -367,7 +372,8 @@ class RigEmulator:
                 job.remaining -= dt
                 if job.remaining <= 1e-12:
                     self._advance = None
-                    self._reply(MsgType.TELEMETRY, job.request, self._telemetry())
+                    if job.request is not None:
+                        self._reply(MsgType.TELEMETRY, job.request, self._telemetry())
                     deferred, self._deferred = self._deferred, []
                     for frame in deferred:
                         self._dispatch(frame)
@@ -413,7 +419,7 @@ class RigEmulator:
         self.state = RigState.FAULT
         self._make_safe(reason)
         job, self._advance = self._advance, None
-        if job is not None:                # the host learns why at once
+        if job is not None and job.request is not None:   # the host learns why at once
             self._reply(MsgType.TELEMETRY, job.request, self._telemetry())
 
     def _check_watchdog(self, now: float) -> None:
@@ -430,7 +436,8 @@ class RigEmulator:
         if job is not None:
             if frame.type in (MsgType.SAFE, MsgType.HELLO):
                 self._advance = None
-            elif frame.type == MsgType.COMMAND and self._same_step(frame, job.request):
+            elif (frame.type == MsgType.COMMAND and job.request is not None
+                  and self._same_step(frame, job.request)):
                 job.request = frame
                 return
             else:
@@ -517,7 +524,11 @@ class RigEmulator:
         new_step = command.step != self.last_step
         self.last_step = command.step
         if self.lockstep and new_step:
-            self._advance = _Advance(command.dt, frame)   # answered when the plant got there
+            if self.sample_at_arrival:     # the sensors now; the plant then runs the step
+                self._reply(MsgType.TELEMETRY, frame, self._telemetry())
+                self._advance = _Advance(command.dt, None)
+            else:                          # answered when the plant got there
+                self._advance = _Advance(command.dt, frame)
             return
         self._reply(MsgType.TELEMETRY, frame, self._telemetry())
 

@@ -10,6 +10,10 @@ communication step with the rig (a serial link exchanges a frame pair per step: 
 that takes 5.4 ms, so the default system runs the rig at 10 ms); a step given on the command line
 (``--step``, recorded as an override of ``system.step``) takes precedence. A step the rig would
 refuse (above the limits table's ``dt_us``) is refused here, before anything runs.
+
+``[hil] parameters`` go to the proxy, except names of the form ``component.parameter``: those set
+a parameter of a component that stays (``"controller.speed_kp"``: gains chosen for the link's
+delay), unless the same name was set on the command line (``--set``), which wins.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from typing import Any
 
 from ccpp_cosim.hw.protocol import DT_MAX, TIME_LSB
 from ccpp_cosim.master.errors import SystemFileError
-from ccpp_cosim.master.spec import ComponentSpec, Connection, PlotSpec, SystemSpec
+from ccpp_cosim.master.spec import ComponentSpec, Connection, PlotSpec, SystemSpec, apply_values
 from ccpp_cosim.master.subsystem import split
 
 PROXY = "rig"
@@ -54,8 +58,10 @@ def swap_in_proxy(system: SystemSpec, port: str, **proxy_parameters: Any) -> Sys
                                    for panel in plot.panels) if p)
         if panels:
             plots.append(PlotSpec(plot.title, panels))
+    own = {k: v for k, v in system.hil.parameters.items() if "." not in k}
     proxy = ComponentSpec(PROXY, fmu=PROXY_FMU,
-                          parameters={**system.hil.parameters, **proxy_parameters, "port": port})
+                          parameters={**own, **proxy_parameters, "port": port})
+    system = _with_component_settings(system)
     return system.with_changes(
         name=f"{system.name}-hil",
         step=rig_step(system),
@@ -76,3 +82,21 @@ def rig_step(system: SystemSpec) -> float:
         raise SystemFileError(system.path, where, f"step = {step!r} s: the rig accepts "
                               f"{TIME_LSB:g} to {DT_MAX:g} s (PROTOCOL.md, limits)")
     return step
+
+
+def _with_component_settings(system: SystemSpec) -> SystemSpec:
+    """The ``component.parameter`` entries of ``[hil] parameters`` applied (not over --set)."""
+    assert system.hil is not None
+    overridden = {name for name, _ in system.overrides}
+    names = {c.name for c in system.components}
+    settings = {}
+    for key, value in system.hil.parameters.items():
+        component, dot, _ = key.partition(".")
+        if not dot:
+            continue
+        if component not in names or component in system.hil.replaces:
+            raise SystemFileError(system.path, f"hil.parameters.{key}",
+                                  f"no component {component!r} that stays with the rig in the loop")
+        if key not in overridden:
+            settings[key] = value
+    return apply_values(system, settings, source="[hil]") if settings else system
