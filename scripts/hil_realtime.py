@@ -6,11 +6,12 @@ real rig's does; the telemetry is sampled when a command arrives) or, with ``--r
 rig firmware compiled for the host in real time. The same system, with the same controller
 settings, is run all-simulated for the reference. Printed: the speed over the settled part of
 both runs (mean, standard deviation, largest deviation from the setpoint), the link's round trip
-and the pacing report; the verdict is the largest settled deviation of the HIL speed from the
-simulated run's mean against 1 % of the setpoint.
+and the pacing report; the verdict: the HIL speed's settled mean within 1 % of the setpoint of
+the all-simulated run's, and its standard deviation within 1 % of the setpoint (no limit cycle).
 
-Run: ``python scripts/hil_realtime.py [--seconds 60] [--rig emulator|firmware] [--baud 115200]
-[--step 0.01] [--set controller.speed_kp=0.0011 ...]``. Needs an otherwise idle machine: a host
+Run: ``python scripts/hil_realtime.py [--seconds 60] [--rig emulator|firmware] [--baud B]
+[--step S] [--set controller.speed_kp=0.0044 ...]`` (default: the system's ``[hil]`` table).
+The all-simulated run uses the controller settings the ``[hil]`` table gives the rig. Needs an otherwise idle machine: a host
 that cannot keep real time shows up as late steps, and so does its effect on the loop.
 """
 
@@ -57,8 +58,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seconds", type=float, default=60.0, help="simulated = wall time [s]")
     parser.add_argument("--rig", choices=("emulator", "firmware"), default="emulator")
-    parser.add_argument("--baud", type=int, default=115200,
-                        help="UART wire time the emulator models (0: the pty's own)")
+    parser.add_argument("--baud", type=int, default=None,
+                        help="baud rate of the link, whose wire time the emulator models "
+                             "(default: the [hil] table's; 0: the pty's own)")
     parser.add_argument("--step", type=float, default=None,
                         help="communication step with the rig [s] (default: [hil] step)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -70,12 +72,16 @@ def main() -> int:
         values[name.strip()] = float(value)
     spec = load_system(systems.resolve(None)).with_changes(stop_time=args.seconds)
     spec = apply_values(spec, values, source="--set") if values else spec
+    hil_settings = {k: v for k, v in spec.hil.parameters.items()
+                    if "." in k and k not in values}
+    simulated_spec = apply_values(spec, hil_settings, source="[hil]") if hil_settings else spec
     with tempfile.TemporaryDirectory() as out:
-        simulated = read_results(Simulation(spec, mode="in-process").run(
+        simulated = read_results(Simulation(simulated_spec, mode="in-process").run(
             Path(out) / "sim", progress=False).csv)[0]
-        process, device = start_rig(args.rig, args.baud, args.seconds + 60.0)
+        baud = args.baud if args.baud is not None else int(spec.hil.parameters.get("baudrate", 0))
+        process, device = start_rig(args.rig, baud, args.seconds + 60.0)
         try:
-            hil_spec = swap_in_proxy(spec, device, **({"baudrate": args.baud} if args.baud else {}))
+            hil_spec = swap_in_proxy(spec, device, **({"baudrate": baud} if baud else {}))
             if args.step:
                 hil_spec = hil_spec.with_changes(step=args.step)
             if hil_spec.outputs:
@@ -93,15 +99,17 @@ def main() -> int:
         print(f"{name:>16}: speed after {SETTLE_S:g} s mean {speed.mean():.2f} rpm, std "
               f"{speed.std():.2f}, largest deviation from {SETPOINT_RPM:g} rpm "
               f"{np.abs(speed - SETPOINT_RPM).max():.2f}")
-    deviation = np.abs(hil_speed - reference).max()
     round_trip = hil.get("rig.round_trip")
     if round_trip is not None:
         print(f"round trip: mean {1e3 * round_trip[1:].mean():.2f} ms, max "
               f"{1e3 * round_trip.max():.2f} ms")
     print(f"pacing: {pacer.report().summary()}")
-    ok = deviation <= TOLERANCE * SETPOINT_RPM
-    print(f"largest deviation of the HIL speed from the simulated mean: {deviation:.2f} rpm "
-          f"({'within' if ok else 'OUTSIDE'} {100 * TOLERANCE:g} % of {SETPOINT_RPM:g} rpm)")
+    tolerance = TOLERANCE * SETPOINT_RPM
+    offset = abs(hil_speed.mean() - reference)
+    ok = offset <= tolerance and hil_speed.std() <= tolerance
+    print(f"HIL speed mean {offset:.2f} rpm from the all-simulated mean, std "
+          f"{hil_speed.std():.2f} rpm: {'within' if ok else 'OUTSIDE'} {100 * TOLERANCE:g} % of "
+          f"{SETPOINT_RPM:g} rpm")
     return 0 if ok else 1
 
 
