@@ -27,16 +27,14 @@ from __future__ import annotations
 import argparse
 import statistics
 import subprocess
-import sys
 import time
-from pathlib import Path
 
+from ccpp_cosim.cli.rig_emulator import spawn
 from ccpp_cosim.hw.link import wire_time
 from ccpp_cosim.hw.pacing import WallClockPacer
 from ccpp_cosim.hw.protocol import Command, Frame, MsgType, Telemetry, encode_frame
 from ccpp_cosim.hw.proxy import HardwareProxy
 
-REPO = Path(__file__).resolve().parents[1]
 
 
 def exchange_bytes() -> int:
@@ -51,15 +49,7 @@ def start_rig(rig: str, baud: int, seconds: float) -> tuple[subprocess.Popen, st
     """The emulator (wire time at ``baud``; 0: the pty's own) or the host-built firmware."""
     options = (["--firmware", "--clock", "realtime"] if rig == "firmware"
                else ["--baud", str(baud)])
-    process = subprocess.Popen([sys.executable, "-m", "ccpp_cosim.cli", "rig-emulator", "--pty",
-                                *options, "--stand-in", "--duration", str(seconds)],
-                               cwd=REPO, text=True, stdout=subprocess.PIPE,
-                               stderr=subprocess.DEVNULL)
-    device = process.stdout.readline().strip()
-    if not device.startswith("/dev/"):
-        process.kill()
-        raise RuntimeError("rig emulator did not start")
-    return process, device
+    return spawn(*options, "--stand-in", "--duration", str(seconds))
 
 
 def run_case(rig: str, baud: int, rate: float | None, seconds: float) -> dict[str, float]:

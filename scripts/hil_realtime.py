@@ -19,19 +19,18 @@ from __future__ import annotations
 
 import argparse
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ccpp_cosim import systems
+from ccpp_cosim.cli.rig_emulator import spawn
 from ccpp_cosim.hw.pacing import WallClockPacer
 from ccpp_cosim.master import Simulation, load_system, read_results
 from ccpp_cosim.master.hil import swap_in_proxy
 from ccpp_cosim.master.spec import apply_values
 
-REPO = Path(__file__).resolve().parents[1]
 SETPOINT_RPM = 450.0
 TOLERANCE = 0.01          # of the setpoint (README)
 SETTLE_S = 2.0            # s: the spin-up is over
@@ -39,15 +38,7 @@ SETTLE_S = 2.0            # s: the spin-up is over
 
 def start_rig(rig: str, baud: int, seconds: float) -> tuple[subprocess.Popen, str]:
     options = ["--firmware"] if rig == "firmware" else (["--baud", str(baud)] if baud else [])
-    process = subprocess.Popen([sys.executable, "-m", "ccpp_cosim.cli", "rig-emulator", "--pty",
-                                "--clock", "realtime", *options, "--duration", str(seconds)],
-                               cwd=REPO, text=True, stdout=subprocess.PIPE,
-                               stderr=subprocess.DEVNULL)
-    device = process.stdout.readline().strip()
-    if not device.startswith("/dev/"):
-        process.kill()
-        raise SystemExit("hil_realtime: the rig did not start")
-    return process, device
+    return spawn("--clock", "realtime", *options, "--duration", str(seconds))
 
 
 def settled(rows: dict, speed: str) -> np.ndarray:

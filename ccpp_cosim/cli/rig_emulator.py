@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import signal
+import subprocess
 import sys
 import time
 
@@ -144,3 +145,16 @@ def _serve_firmware(args: argparse.Namespace, plant) -> int:
     print(f"rig firmware stopped after {rig.plant_time:.3f} s of plant time"
           + (f": {rig.error}" if rig.error else ""), file=sys.stderr)
     return 1 if rig.error else 0
+
+
+def spawn(*options: str) -> tuple[subprocess.Popen, str]:
+    """``ccpp-cosim rig-emulator --pty OPTIONS`` in a process of its own (for benchmarks and
+    scripts): the process and the pty it serves. RuntimeError if it did not start."""
+    process = subprocess.Popen([sys.executable, "-m", "ccpp_cosim.cli", NAME, "--pty", *options],
+                               text=True, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    device = process.stdout.readline().strip()
+    if not device.startswith("/dev/"):
+        process.kill()
+        process.wait()
+        raise RuntimeError(f"{NAME} {' '.join(options)} did not start")
+    return process, device
