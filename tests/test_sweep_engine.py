@@ -290,6 +290,16 @@ def test_an_existing_scheduler_by_address_runs_the_sweep(client: object, tmp_pat
         assert (tmp_path / "runs" / run_id / "lag.csv").is_file()
 
 
+def test_a_missing_scheduler_file_is_refused_naming_it(tmp_path: Path) -> None:
+    from ccpp_cosim.sweep.spec import SweepFileError
+
+    missing = tmp_path / "scheduler.json"
+    with pytest.raises(SweepFileError, match=f"--scheduler: no scheduler file {missing}"):
+        run_sweep(make_sweep({"lag.K": [1.0]}, stop=0.1), tmp_path / "out",
+                  scheduler=str(missing), progress=False)
+    assert read_table(tmp_path / "out" / "results.csv")["run_id"].tolist() == []
+
+
 def test_random_sweep_rows_carry_their_samples_and_plot_as_scatter(
         client: object, tmp_path: Path) -> None:
     spec = make_sweep({"lag.K": {"distribution": "uniform", "low": 1.0, "high": 2.0}},
