@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import time
 from collections.abc import Iterator
 
@@ -224,3 +225,40 @@ def test_a_reference_below_the_stall_threshold_does_not_arm_it() -> None:
             reply = link.request(MsgType.COMMAND, command(k + 2, v_ref_mv=STALL_V_REF_MV),
                                  {MsgType.TELEMETRY}, 1.0)
             assert Telemetry.unpack(reply.payload).state == RigState.RUNNING
+
+
+# ---------------------------------------------------------------- real time
+
+class SteppedPlant(StandInPlant):
+    """A stand-in that, like a system plant, advances only in whole steps of 2 ms."""
+
+    class subsystem:                       # noqa: N801 - the attribute path a system plant has
+        class spec:                        # noqa: N801
+            step = 0.002
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.dts: list[float] = []
+
+    def advance(self, command: PlantCommand, dt: float) -> PlantReading:
+        self.dts.append(dt)
+        return super().advance(command, dt)
+
+
+def test_in_real_time_the_plant_follows_the_wall_clock_in_whole_plant_steps() -> None:
+    plant = SteppedPlant()
+    with rig(plant, lockstep=False) as emulator, Link(emulator.device) as link:
+        hello(link, watchdog_ms=2000)
+        link.request(MsgType.ARM, b"", {MsgType.STATUS}, 1.0)
+        first = Telemetry.unpack(link.request(MsgType.COMMAND, command(1), {MsgType.TELEMETRY},
+                                              1.0).payload)
+        time.sleep(0.3)
+        reply = link.request(MsgType.HEARTBEAT, b"", {MsgType.TELEMETRY}, 1.0)
+        last = Telemetry.unpack(reply.payload)
+        steps = plant.dts[2:]                           # after the boot's warm-up step
+        assert steps and all(abs(dt / 0.002 - round(dt / 0.002)) < 1e-9 for dt in steps)
+        # the stand-in's step response (300 rpm/V, 0.1 s) at the rig's time since the command,
+        # the plant up to one slice behind the clock
+        elapsed = (last.time_us - first.time_us) * 1e-6
+        low, high = (1200.0 * (1 - math.exp(-t / 0.1)) for t in (elapsed - 0.015, elapsed + 0.003))
+        assert low <= last.hall_speed_rpm <= high

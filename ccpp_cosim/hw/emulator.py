@@ -23,6 +23,7 @@ in :attr:`RigEmulator.injected` so a test can compare it with what the host dete
 
 from __future__ import annotations
 
+import math
 import os
 import random
 import select
@@ -35,7 +36,7 @@ from dataclasses import dataclass, field
 
 from ccpp_cosim.hw.limits import HALL_EDGES_PER_REV, STALL_EDGE_S, STALL_GRACE_S, STALL_V_REF_MV
 from ccpp_cosim.hw.link import FrameDecoder, LinkCounters, SequenceTracker, wire_time
-from ccpp_cosim.hw.plant import PlantCommand, PlantReading, RigPlant
+from ccpp_cosim.hw.plant import PlantCommand, PlantReading, RigPlant, plant_step
 from ccpp_cosim.hw.protocol import (PROTOCOL_VERSION, Capability, Command, Counters, FaultFlag,
                                     Frame, Hello, Identity, MsgType, Nack, NackCode,
                                     ProtocolError, Status, Telemetry, encode_frame)
@@ -247,6 +248,8 @@ class RigEmulator:
         self.plant_time = 0.0
         self.last_step: int | None = None
         self._advance: _Advance | None = None
+        self._plant_step = plant_step(plant)
+        self._slice_steps = max(1, math.floor(PLANT_SLICE / self._plant_step))
         self._deferred: list[Frame] = []
         self._last_rx = self._boot
         self._hall_edges = 0.0
@@ -292,14 +295,19 @@ class RigEmulator:
     def serve(self, duration: float | None = None) -> None:
         """Serve until :meth:`stop`, ``duration`` [s], or the port vanished and the rig is safe."""
         served = threading.Event()
-        watchdog = threading.Thread(target=self._watch, args=(served,), name="rig-watchdog",
-                                    daemon=True)
-        watchdog.start()
+        helpers = [threading.Thread(target=self._watch, args=(served,), name="rig-watchdog",
+                                    daemon=True)]
+        if not self.lockstep:              # a rig's plant runs on whatever the link does
+            helpers.append(threading.Thread(target=self._run_plant, args=(served,),
+                                            name="rig-plant", daemon=True))
+        for helper in helpers:
+            helper.start()
         try:
             self._serve(duration)
         finally:
             served.set()
-            watchdog.join(1.0)
+            for helper in helpers:
+                helper.join(1.0)
             with self._lock:
                 self._make_safe("emulator stopped")
                 if self.state != RigState.FAULT:  # powered down: no host can be running it now
@@ -334,7 +342,8 @@ class RigEmulator:
                         self._rx_wire = (wire_time(len(encode_frame(frame)), self.baudrate)
                                          if self.baudrate else 0.0)
                         self._dispatch(frame)
-            self._step_plant()
+            if self.lockstep:
+                self._step_plant()
             if self.channel is None and self.state not in WATCHED_STATES:
                 break
 
@@ -347,20 +356,29 @@ class RigEmulator:
 
     # ------------------------------------------------------------ the plant
 
-    def _step_plant(self) -> None:
+    def _run_plant(self, served: threading.Event) -> None:
+        """Real time: the plant follows the wall clock in a thread of its own, so a request is
+        answered at once with the latest reading, as a rig samples its sensors."""
+        while not served.is_set():
+            if not self._step_plant():
+                served.wait(LOOP_POLL / 2)
+
+    def _step_plant(self) -> bool:
         """One slice of plant time outside the lock: the rest of a lockstep COMMAND, or up to
-        the wall clock in real time."""
+        the wall clock in real time. False if there was nothing to step."""
         with self._lock:
             if self.lockstep:
                 job = self._advance
                 if job is None:
-                    return
+                    return False
                 dt = min(job.remaining, PLANT_SLICE)
-            else:
+            else:                          # whole plant steps up to the wall clock
                 job = None
-                dt = min(time.perf_counter() - self._boot - self.plant_time, PLANT_SLICE)
+                behind = time.perf_counter() - self._boot - self.plant_time
+                dt = min(math.floor(behind / self._plant_step), self._slice_steps) \
+                    * self._plant_step
                 if dt <= 0.0:
-                    return
+                    return False
             command = self.command
         reading = self.plant.advance(command, dt)
         with self._lock:
@@ -377,6 +395,7 @@ class RigEmulator:
                     deferred, self._deferred = self._deferred, []
                     for frame in deferred:
                         self._dispatch(frame)
+        return True
 
     def _count_hall_edges(self, hall_speed_rpm: float, dt: float) -> None:
         before = int(self._hall_edges)

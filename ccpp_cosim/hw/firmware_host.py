@@ -17,7 +17,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from ccpp_cosim.hw.plant import PlantCommand, RigPlant
+from ccpp_cosim.hw.plant import PlantCommand, RigPlant, plant_step
 
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
 SOURCES = (FIRMWARE / "ccpp_rig" / "ccpp_rig.ino", FIRMWARE / "ccpp_rig" / "rig_protocol.c",
@@ -53,14 +53,6 @@ def build(out: Path) -> Path:
     return binary
 
 
-def plant_slice(plant: RigPlant) -> float:
-    """The plant time of one exchange with the firmware [s]: the plant's own step where it has
-    one (a system plant advances in whole base steps), else 1 ms."""
-    subsystem = getattr(plant, "subsystem", None)
-    step = getattr(getattr(subsystem, "spec", None), "step", None)
-    return float(step) if step else 1e-3
-
-
 class FirmwareRig:
     """The host-built firmware as a process on a pty, fed by ``plant``; a context manager.
     Without ``binary`` it is built into a temporary folder, removed at :meth:`stop`."""
@@ -86,7 +78,7 @@ class FirmwareRig:
     def start(self) -> FirmwareRig:
         self._process = subprocess.Popen(
             [str(self.binary), "--lockstep" if self.lockstep else "--realtime",
-             "--plant-slice-us", str(round(plant_slice(self.plant) * 1e6))],
+             "--plant-slice-us", str(round(plant_step(self.plant) * 1e6))],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
         first = self._process.stdout.readline().split()
         if len(first) != 2 or first[0] != "pty":

@@ -123,6 +123,14 @@ class SystemRigPlant:
         self.subsystem.close()
 
 
+def plant_step(plant: RigPlant) -> float:
+    """The plant's own step [s] where it has one (a system plant advances in whole base steps,
+    so it is stepped in multiples of it), else 1 ms."""
+    subsystem = getattr(plant, "subsystem", None)
+    step = getattr(getattr(subsystem, "spec", None), "step", None)
+    return float(step) if step else 1e-3
+
+
 def project_plant(motor_mode: int | None = None, system: str | None = None) -> SystemRigPlant:
     """The plant of a built-in system or system file (default: the default system), with the
     motor's ``mode`` (0 switching, 1 average, 2 first-order) overridden if given."""
