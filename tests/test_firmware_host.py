@@ -147,7 +147,11 @@ def test_the_firmware_applies_the_limit_vectors(binary) -> None:
 
 
 def test_in_real_time_the_firmware_clock_and_plant_follow_the_wall_clock(binary) -> None:
-    plant = StandInPlant(GAIN, TAU, POT_PER_PULSE, POT_0)
+    from test_rig_safety import SteppedPlant          # advances in whole 2 ms steps only
+
+    plant = SteppedPlant()
+    plant.gain_rpm_per_v, plant.time_constant = GAIN, TAU
+    plant.pot_v_per_pulse, plant.pot_start_v = POT_PER_PULSE, POT_0
     with FirmwareRig(plant, lockstep=False, binary=binary) as rig, Link(rig.device) as link:
         identity = start(link)
         assert identity.capabilities == 0                  # a real rig: no lockstep
@@ -165,6 +169,8 @@ def test_in_real_time_the_firmware_clock_and_plant_follow_the_wall_clock(binary)
         assert travel == pytest.approx(1000 * POT_PER_PULSE * 200 * rig_dt,
                                        abs=2 * ADC_MV + 1000 * POT_PER_PULSE * 200 * 0.002)
         assert last.state == RigState.RUNNING
+    steps = plant.dts[1:]                                   # after the warm-up step
+    assert steps and all(abs(dt / 0.002 - round(dt / 0.002)) < 1e-9 for dt in steps)
 
 
 def test_the_firmware_watchdog_trips_when_the_host_stops_reading(binary) -> None:

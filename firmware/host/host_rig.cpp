@@ -311,9 +311,11 @@ int main(int argc, char **argv)
         if (!lockstep) {
             uint64_t now = sync_clock();
             if (now - plant_mark_us >= plant_slice_us) {
-                uint64_t dt = now - plant_mark_us;
-                if (dt > HOST_SLICE_US)
-                    dt = HOST_SLICE_US;      // a plant slower than real time falls behind
+                // whole plant steps up to the clock (a system plant rounds any other step);
+                // a plant slower than real time falls behind
+                uint64_t parts = (now - plant_mark_us) / plant_slice_us;
+                uint64_t most = HOST_SLICE_US / plant_slice_us ? HOST_SLICE_US / plant_slice_us : 1;
+                uint64_t dt = (parts < most ? parts : most) * plant_slice_us;
                 run_slice(plant_mark_us, (uint32_t)dt);
                 plant_mark_us += dt;
                 clock_us = now;                  // the wall clock runs on while the plant computes
