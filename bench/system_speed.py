@@ -20,6 +20,11 @@ that four FMUs cost before any physics. Then what the targets imply, from the me
 (per simulated second): (b) needs at most 1/20 s; (c) >= 2x (a) needs the FMU overhead of (a)
 over (c) to be at least the whole wall of (c).
 
+Issue 14: the FMI share of the wall time, (FMU wall - in-process wall) / FMU wall, for the
+switching (a vs c) and average-value (b vs d) motor, with the FMUs on the project's FMI runtime
+and, built from the same sources in this run, on pythonfmu's binary ((a0), (b0)); target: at
+most a third of pythonfmu's share.
+
 Usage: python bench/system_speed.py [--stop-time 10] [--repeat 5]
 """
 
@@ -38,7 +43,10 @@ from ccpp_cosim.master.spec import SystemSpec, apply_values
 RUNS = (("a", "fmu", 0, "FMUs (fmpy), switching motor"),
         ("b", "fmu", 1, "FMUs (fmpy), average-value motor"),
         ("c", "in-process", 0, "in process, switching motor"),
-        ("d", "in-process", 1, "in process, average-value motor"))
+        ("d", "in-process", 1, "in process, average-value motor"),
+        ("a0", "fmu", 0, "(a) on pythonfmu's binary"),
+        ("b0", "fmu", 1, "(b) on pythonfmu's binary"))
+OLD_RUNTIME = ("a0", "b0")  # built with runtime="pythonfmu" into their own folder
 
 
 LAG_FMU = Path(__file__).resolve().parents[1] / "tests" / "fmus" / "lag" / "ccpp_test_lag_fmu.py"
@@ -70,9 +78,22 @@ def _timed(method, bucket: dict[str, float], key: str):
     return wrapper
 
 
-def timed_run(spec: SystemSpec, mode: str, out: Path) -> dict[str, float]:
+def system_fmus(spec: SystemSpec, folder: Path, runtime: str) -> Path:
+    """The system's FMUs built on ``runtime`` into ``folder``, once for the whole run (the
+    master's own cache rebuilds them when any source file changes under it)."""
+    from ccpp_cosim.build import build_fmu, discover
+
+    sources = discover()
+    for component in spec.components:
+        if component.fmu in sources:
+            build_fmu(sources[component.fmu], folder, runtime=runtime)
+    return folder
+
+
+def timed_run(spec: SystemSpec, mode: str, out: Path,
+              fmu_dir: Path | None = None) -> dict[str, float]:
     """Run once; wall time of the stepping, and the time inside the components, by kind."""
-    simulation = Simulation(spec, mode=mode)
+    simulation = Simulation(spec, mode=mode, fmu_dir=fmu_dir)
     spent: dict[str, float] = defaultdict(float)
     for name, component in simulation.components.items():
         component.do_step = _timed(component.do_step, spent, f"step:{name}")
@@ -94,13 +115,18 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="ccpp_system_speed_") as tmp:
         out = Path(tmp)
-        for _, mode, motor, _ in RUNS[:2]:  # warm-up: FMU builds, numba caches
-            timed_run(default_system(0.05, motor), mode, out / "warm")
+        fmus = {runtime: system_fmus(default_system(0.05, 0), out / runtime, runtime)
+                for runtime in ("ccpp", "pythonfmu")}
+        folders = {key: fmus["pythonfmu" if key in OLD_RUNTIME else "ccpp"] for key, *_ in RUNS}
+        for key, mode, motor, _ in RUNS:  # warm-up: FMU builds, numba caches
+            if mode == "fmu":
+                timed_run(default_system(0.05, motor), mode, out / "warm", folders[key])
         timed_run(lag_chain(0.05, 1e-3), "fmu", out / "warm")
         runs: dict[str, list[dict[str, float]]] = defaultdict(list)
         for _ in range(args.repeat):
             for key, mode, motor, _ in RUNS:
-                runs[key].append(timed_run(default_system(args.stop_time, motor), mode, out / key))
+                runs[key].append(timed_run(default_system(args.stop_time, motor), mode, out / key,
+                                           folders[key]))
         results = {key: min(runs[key], key=lambda r: r["wall"]) for key in runs}
         for key, mode, motor, label in RUNS:
             r = results[key]
@@ -126,6 +152,13 @@ def main() -> None:
           f"{rtf['d'] / rtf['b']:.2f} x (b)")
     per_step = 1e6 * step / floor["simulated"]   # [us of wall per simulated second] -> per step
     wall = {k: r["wall"] / r["simulated"] for k, r in results.items()}  # [s per simulated s]
+    print()
+    for fmu, old, in_process, motor in (("a", "a0", "c", "switching"),
+                                        ("b", "b0", "d", "average-value")):
+        share = {key: (wall[key] - wall[in_process]) / wall[key] for key in (fmu, old)}
+        print(f"FMI share of the wall time, {motor} motor: {share[fmu]:.1%} on the project's "
+              f"runtime, {share[old]:.1%} on pythonfmu's binary = "
+              f"{share[fmu] / share[old]:.2f} of it (target <= 0.33)")
     print()
     print(f"floor: four trivial pythonfmu FMUs through this master, {step * 1e3:g} ms step: "
           f"{floor['wall'] * per_step:.1f} us per step = {floor['simulated'] / floor['wall']:.1f}x "

@@ -17,6 +17,7 @@ Outputs are ``initial="calculated"``: the models compute them in ``initialize``.
 from __future__ import annotations
 
 import ctypes
+import math
 import sys
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -64,13 +65,15 @@ def _fmi_variable(var: Variable, model: Model) -> Any:
 # process; the dict then lives until the process ends, as a module's dict does anyway. (A Python
 # list holding the references would return them at interpreter shutdown and free the dict twice.)
 _EXTRA_MODULE_DICT_REFERENCES = 1 << 16
+RUNTIME_NAMESPACE_PREFIX = "_ccpp_fmu_"  # module namespaces of ccpp_cosim/export/runtime_boot.py
 _protected_modules: set[str] = set()
 
 
 def _protect_module_dict(module_name: str) -> None:
     module = sys.modules.get(module_name)
-    if module is None or module_name in _protected_modules:
-        return
+    if module is None or module_name in _protected_modules or module_name.startswith(
+            RUNTIME_NAMESPACE_PREFIX):
+        return  # (the project's runtime imported it: no pythonfmu binary, no lost reference)
     _protected_modules.add(module_name)
     incref = ctypes.pythonapi.Py_IncRef
     incref.argtypes = [ctypes.py_object]
@@ -99,29 +102,48 @@ class ModelLifecycle:
             warnings.clear()
 
     def exit_initialization_mode(self) -> None:
+        model = self.model
         try:
-            self.model.initialize(self._start_time)
-            self.model.require_finite_outputs()
+            model.initialize(self._start_time)
+            model.require_finite_outputs()
         except ModelError as error:
             self.log(f"{self.instance_name}: {error}", self._error_status)
             raise
+        self._max_step = type(model).max_communication_step
+        self._real_outputs = values_getter(v.name for v in type(model).variables
+                                           if v.causality == "output" and v.type == "Real")
         self._log_model_warnings()
 
+    def _refuse_step(self, current_time: float, error: Exception) -> bool:
+        self.log(f"{self.instance_name} at t = {current_time:.9g} s: {error}",
+                 self._discard_status)
+        return False
+
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if not step_size > 0:
-            self.log(f"{self.instance_name}: communication step {step_size!r} s must be positive",
-                     self._discard_status)
-            return False
+        model = self.model
+        if not 0.0 < step_size <= self._max_step:
+            if not step_size > 0:
+                self.log(f"{self.instance_name}: communication step {step_size!r} s must be "
+                         "positive", self._discard_status)
+                return False
+            try:
+                model.require_step_within_bounds(step_size)
+            except ModelError as error:
+                return self._refuse_step(current_time, error)
         try:
-            self.model.require_step_within_bounds(step_size)
-            self.model.step(current_time, step_size)
-            self.model.require_finite_outputs()
+            model.step(current_time, step_size)
         except (ModelError, OverflowError, ZeroDivisionError) as error:
-            self.log(f"{self.instance_name} at t = {current_time:.9g} s: {error}",
-                     self._discard_status)
-            return False
+            return self._refuse_step(current_time, error)
+        # one sum says whether all outputs are finite (NaN and inf propagate; an overflow of
+        # the sum alone is told apart by the exact check)
+        if not math.isfinite(sum(self._real_outputs(model))):
+            try:
+                model.require_finite_outputs()
+            except ModelError as error:
+                return self._refuse_step(current_time, error)
         self._stepped(current_time + step_size)
-        self._log_model_warnings()
+        if getattr(model, "warnings", None):
+            self._log_model_warnings()
         return True
 
     def _stepped(self, time: float) -> None:
@@ -195,6 +217,14 @@ class ModelSlave(ModelLifecycle, Fmi2Slave):
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
         return list(map(bool, self._get("Boolean", vrs)))
+
+    def _ccpp_batch(self, kind: str, vrs: list[int]) -> tuple[dict[str, Any], tuple[str, ...]] | None:
+        """For the project's FMI runtime (ccpp_cosim/export/fmi2_runtime.c): where these
+        variables live, so that it reads and writes them without calling Python. They are plain
+        attributes of the model (as set_real and friends assume too)."""
+        if kind == "String":
+            return None
+        return self.model.__dict__, self._names_of(kind, vrs)
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         self.model.__dict__.update(zip(self._names_of("Real", vrs), values))

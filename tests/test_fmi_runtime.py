@@ -300,7 +300,7 @@ def test_messages_name_the_problem(runs, name):
     assert "after initialisation" in logged("set_fixed_parameter_after_initialisation")
     assert "status" in run.cases["step_huge"].calls[5].command
     terminated = run.cases["step_huge"].calls[5].values
-    assert terminated[:2] == ["1", "0"]  # after the refused step the slave asks to stop
+    assert terminated[:2] == ["1", "0"]  # no rollback: after a refused step the slave asks to end
 
 
 @pytest.mark.parametrize("name", sorted(set(PROJECT) - NEEDS_RIG))
@@ -442,3 +442,33 @@ def test_ten_fmpy_processes_load_run_and_exit_cleanly(unpacked, tmp_path):
         results = list(pool.map(lambda _: _fmpy_process("with", fmus, tmp_path), range(10)))
     codes = [r.returncode for r in results]
     assert codes == [0] * 10, [r.stderr[-500:] for r in results if r.returncode]
+
+
+# --- what an FMU needs on another machine --------------------------------------------------------
+
+def test_requirements_name_the_installed_versions_of_what_the_code_imports(unpacked):
+    from importlib import metadata
+
+    text = (unpacked["bldc"].folder / "resources" / "requirements.txt").read_text()
+    pins = dict(line.split("==") for line in text.splitlines() if "==" in line)
+    assert pins["numpy"] == metadata.version("numpy")
+    assert pins["numba"] == metadata.version("numba")
+    assert "pythonfmu" not in pins and "ccpp-cosim" not in pins  # bundled in the FMU
+    serial = (unpacked["hwproxy"].folder / "resources" / "requirements.txt").read_text()
+    assert f"pyserial=={metadata.version('pyserial')}" in serial
+
+
+def test_a_missing_module_is_one_line_with_the_install_command(script_host, unpacked, tmp_path):
+    broken = tmp_path / "lag"
+    shutil.copytree(unpacked["lag"].folder, broken)
+    blocks = broken / "resources" / "ccpp_cosim" / "blocks.py"
+    blocks.write_text(blocks.read_text() + "\nimport no_such_package_xyz\n")
+    fmu = h.Unpacked(broken, unpacked["lag"].identifier, unpacked["lag"].guid, ())
+    run = h.run(script_host, [fmu.library_line(), "case missing", "inst 0 0 a - - 0"], 120.0)
+    _assert_clean(run, "missing module")
+    call = run.cases["missing"].calls[0]
+    assert call.status == "NULL"
+    assert len(call.logs) == 1
+    text = call.logs[0][2]
+    assert "'no_such_package_xyz'" in text and "pip install -r" in text
+    assert str(broken / "resources" / "requirements.txt") in text

@@ -15,7 +15,7 @@ from ccpp_cosim.export.description import complete_description, description_prob
 from ccpp_cosim.export.native_loader import (NativeLoaderError, PythonRecord, find_compiler,
                                              with_native_loader)
 from ccpp_cosim.export.requirements import REQUIREMENTS, requirements_text
-from ccpp_cosim.export.runtime import compile_runtime, module_namespace
+from ccpp_cosim.export.runtime import compile_runtime, module_namespaces
 
 Runtime = Literal["ccpp", "pythonfmu"]
 RUNTIMES: tuple[Runtime, ...] = ("ccpp", "pythonfmu")
@@ -43,7 +43,7 @@ def finish_fmu(fmu: Path, model_identifier: str, python: PythonRecord | None = N
     if runtime == "ccpp" and find_compiler() is not None:
         files = {info.filename: data for info, data in entries}
         with tempfile.TemporaryDirectory(prefix="ccpp_runtime_") as tmp:
-            compiled = compile_runtime(files["modelDescription.xml"], module_namespace(files),
+            compiled = compile_runtime(files["modelDescription.xml"], module_namespaces(files),
                                        Path(tmp) / "runtime.so", python).read_bytes()
     entries = with_native_loader(entries, model_identifier, python, compiled)
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:

@@ -34,7 +34,7 @@
 #include <unistd.h>
 
 #include "fmi2Functions.h"
-/* MODEL_GUID, MODEL_IDENTIFIER, RUNTIME_PYTHON, RUNTIME_NAMESPACE, RUNTIME_BOOT, N_VARS,
+/* MODEL_GUID, MODEL_IDENTIFIER, RUNTIME_PYTHON, RUNTIME_NAMESPACES, RUNTIME_BOOT, N_VARS,
  * VARS[], N_CATEGORIES, CATEGORIES[]: */
 #include "runtime_model.h"
 
@@ -56,10 +56,13 @@ static unsigned state_mask(const int *states) {
 
 #define N_CACHED 8 /* value-reference lists kept as Python lists, per kind */
 
+/* A value-reference list the host used, as a Python list, and, when the slave offers it
+ * (_ccpp_batch: ModelSlave does), the dict and attribute names that hold those variables, so
+ * that get and set are dict reads and writes with no Python call. */
 typedef struct {
     size_t n;
     fmi2ValueReference *vrs;
-    PyObject *list;
+    PyObject *list, *namespace, *names;
 } cached_vrs;
 
 typedef struct instance {
@@ -185,7 +188,7 @@ static fmi2Status illegal(const instance *inst, const char *function) {
 static pthread_mutex_t python_lock = PTHREAD_MUTEX_INITIALIZER;
 static PyObject *boot = NULL;         /* runtime_boot's namespace, this FMU's copy */
 static PyObject *slave_class = NULL;  /* loaded once per FMU library */
-static PyObject *fmu_modules = NULL;  /* the FMU's module namespace (runtime_boot.FmuModules) */
+static PyObject *fmu_modules = NULL;  /* the FMU's module namespaces (runtime_boot.FmuModules) */
 static char resources_loaded[4096];   /* the folder slave_class came from */
 
 static int start_python(char *error, size_t size) {
@@ -286,7 +289,7 @@ static int load_slave_class(const char *resources, char *error, size_t size) {
     if (slave_class != NULL && strcmp(resources_loaded, resources) == 0) return 1;
     PyObject *args = Py_BuildValue("(Ns)", PyUnicode_DecodeUTF8(resources, strlen(resources),
                                                                 "surrogateescape"),
-                                   RUNTIME_NAMESPACE);
+                                   RUNTIME_NAMESPACES);
     PyObject *loaded = args != NULL ? boot_call("load", args) : NULL;
     Py_XDECREF(args);
     if (loaded == NULL || !PyTuple_Check(loaded) || PyTuple_GET_SIZE(loaded) != 2) {
@@ -479,13 +482,36 @@ static int check_vrs(instance *inst, const char *function, int kind,
     return 1;
 }
 
-/* The Python list of these value references (GIL held): cached per call site's array. */
-static PyObject *vr_list(instance *inst, int kind, const fmi2ValueReference vr[], size_t n) {
+/* The slave's own batch access to these variables, if it offers one (GIL held). */
+static void find_batch(instance *inst, int kind, cached_vrs *entry) {
+    PyObject *batch = PyObject_CallMethod(inst->slave, "_ccpp_batch", "sO", KIND_NAMES[kind],
+                                          entry->list);
+    if (batch != NULL && batch != Py_None && PyTuple_Check(batch) && PyTuple_GET_SIZE(batch) == 2 &&
+        PyDict_Check(PyTuple_GET_ITEM(batch, 0)) && PyTuple_Check(PyTuple_GET_ITEM(batch, 1)) &&
+        (size_t)PyTuple_GET_SIZE(PyTuple_GET_ITEM(batch, 1)) == entry->n) {
+        entry->namespace = Py_NewRef(PyTuple_GET_ITEM(batch, 0));
+        entry->names = Py_NewRef(PyTuple_GET_ITEM(batch, 1));
+    }
+    Py_XDECREF(batch);
+    PyErr_Clear(); /* no batch access: the slave's get/set methods say what is wrong, if anything */
+}
+
+static void clear_entry(cached_vrs *entry) {
+    Py_CLEAR(entry->list);
+    Py_CLEAR(entry->namespace);
+    Py_CLEAR(entry->names);
+    free(entry->vrs);
+    entry->vrs = NULL;
+    entry->n = 0;
+}
+
+/* The cache entry of these value references (GIL held), made on first use; NULL on no memory. */
+static cached_vrs *vr_entry(instance *inst, int kind, const fmi2ValueReference vr[], size_t n) {
     cached_vrs *cache = inst->cache[kind];
     for (int i = 0; i < N_CACHED; ++i) {
         if (cache[i].list != NULL && cache[i].n == n &&
             memcmp(cache[i].vrs, vr, n * sizeof *vr) == 0) {
-            return cache[i].list;
+            return &cache[i];
         }
     }
     PyObject *list = PyList_New((Py_ssize_t)n);
@@ -498,12 +524,12 @@ static PyObject *vr_list(instance *inst, int kind, const fmi2ValueReference vr[]
     for (size_t i = 0; i < n; ++i) PyList_SET_ITEM(list, i, PyLong_FromUnsignedLong(vr[i]));
     memcpy(copy, vr, n * sizeof *vr);
     cached_vrs *slot = &cache[inst->next_slot[kind]++ % N_CACHED];
-    Py_XDECREF(slot->list);
-    free(slot->vrs);
+    clear_entry(slot);
     slot->n = n;
     slot->vrs = copy;
     slot->list = list;
-    return list;
+    find_batch(inst, kind, slot);
+    return slot;
 }
 
 /* ---- Instances -------------------------------------------------------------------------- */
@@ -516,11 +542,7 @@ static void release_slave(instance *inst) { /* GIL held */
     for (int k = 0; k < N_KINDS; ++k) {
         Py_CLEAR(inst->getters[k]);
         Py_CLEAR(inst->setters[k]);
-        for (int i = 0; i < N_CACHED; ++i) {
-            Py_CLEAR(inst->cache[k][i].list);
-            free(inst->cache[k][i].vrs);
-            inst->cache[k][i].vrs = NULL;
-        }
+        for (int i = 0; i < N_CACHED; ++i) clear_entry(&inst->cache[k][i]);
     }
 }
 
@@ -732,6 +754,16 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
+    instance *inst = known(c, "fmi2Terminate");
+    if (inst == NULL) return fmi2Error;
+    if (STATES(INSTANTIATED, INITIALIZATION, ERROR) & (1u << inst->state)) {
+        /* FMI 2.0 does not allow it here, but masters clean up with it (libcosim throws from a
+         * destructor, and aborts, on anything worse than a warning): do nothing, say so. */
+        logf_(inst, fmi2Warning, "fmi2Terminate %s%s: nothing to terminate",
+              inst->state == ERROR ? "after an error" : "in state ",
+              inst->state == ERROR ? "" : STATE_NAMES[inst->state]);
+        return fmi2Warning;
+    }
     return lifecycle(c, "fmi2Terminate", STATES(STEP_COMPLETE, STEP_FAILED), "terminate",
                      TERMINATED);
 }
@@ -775,7 +807,20 @@ static fmi2Status get_values(fmi2Component c, const char *function, int kind,
     }
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status status = fmi2OK;
-    PyObject *vrs = vr_list(inst, kind, vr, n);
+    cached_vrs *entry = vr_entry(inst, kind, vr, n);
+    if (entry != NULL && entry->namespace != NULL) { /* the slave's variables, read directly */
+        size_t i = 0;
+        for (; i < n; ++i) {
+            PyObject *item = PyDict_GetItem(entry->namespace, PyTuple_GET_ITEM(entry->names, i));
+            if (item == NULL || !store(item, out, i, inst)) break;
+        }
+        if (i == n) {
+            PyGILState_Release(gil);
+            return fmi2OK;
+        }
+        PyErr_Clear(); /* not a plain attribute after all: ask the slave */
+    }
+    PyObject *vrs = entry != NULL ? entry->list : NULL;
     PyObject *result = vrs != NULL ? PyObject_CallOneArg(inst->getters[kind], vrs) : NULL;
     PyObject *fast = result != NULL ? PySequence_Fast(result, "values") : NULL;
     if (fast == NULL) {
@@ -799,6 +844,10 @@ static fmi2Status get_values(fmi2Component c, const char *function, int kind,
 
 static int store_real(PyObject *item, void *out, size_t i, instance *inst) {
     (void)inst;
+    if (PyFloat_CheckExact(item)) {
+        ((fmi2Real *)out)[i] = PyFloat_AS_DOUBLE(item);
+        return 1;
+    }
     double value = PyFloat_AsDouble(item);
     ((fmi2Real *)out)[i] = value;
     return !(value == -1.0 && PyErr_Occurred());
@@ -883,7 +932,20 @@ static fmi2Status set_values(fmi2Component c, const char *function, int kind,
     if (!check_vrs(inst, function, kind, vr, n, 1)) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status status = fmi2OK;
-    PyObject *vrs = vr_list(inst, kind, vr, n);
+    cached_vrs *entry = vr_entry(inst, kind, vr, n);
+    if (entry != NULL && entry->namespace != NULL) { /* the slave's variables, written directly */
+        for (size_t i = 0; i < n && status == fmi2OK; ++i) {
+            PyObject *value = item(values, i);
+            if (value == NULL ||
+                PyDict_SetItem(entry->namespace, PyTuple_GET_ITEM(entry->names, i), value) != 0) {
+                status = python_failed(inst, function);
+            }
+            Py_XDECREF(value);
+        }
+        PyGILState_Release(gil);
+        return status;
+    }
+    PyObject *vrs = entry != NULL ? entry->list : NULL;
     PyObject *list = vrs != NULL ? PyList_New((Py_ssize_t)n) : NULL;
     for (size_t i = 0; list != NULL && i < n; ++i) {
         PyObject *value = item(values, i);
@@ -1034,7 +1096,8 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     if (inst == NULL) return fmi2Error;
     if (s != fmi2Terminated || value == NULL) return no_status(c, "fmi2GetBooleanStatus", (int)s);
     REQUIRE_STATE(inst, "fmi2GetBooleanStatus", STATES(STEP_COMPLETE, STEP_FAILED));
-    /* without state rollback a discarded step cannot be retried: the slave asks to stop */
+    /* without state rollback a discarded step cannot be retried: the slave asks to end the
+     * run (FMI 2.0, 4.2.3; fmpy then returns the results so far). Its logged message says why. */
     *value = inst->state == STEP_FAILED ? fmi2True : fmi2False;
     return fmi2OK;
 }

@@ -19,6 +19,7 @@ from xml.etree import ElementTree as ET
 
 from ccpp_cosim.export.native_loader import (RUNTIME_SUFFIX, NativeLoaderError, PythonRecord,
                                              building_python, find_compiler, find_fmi_headers)
+from ccpp_cosim.fmi_slave import RUNTIME_NAMESPACE_PREFIX
 
 RUNTIME_SOURCE = Path(__file__).with_name("fmi2_runtime.c")
 BOOT_SOURCE = Path(__file__).with_name("runtime_boot.py")
@@ -95,17 +96,29 @@ def c_string(text: str) -> str:
     return "\n    ".join(pieces)
 
 
-def module_namespace(files: dict[str, bytes]) -> str:
-    """The namespace of an FMU's bundled modules (archive name → content): a hash of its Python
-    sources, so that identical code shares one namespace and any difference gets its own."""
-    digest = hashlib.sha256()
+def module_namespaces(files: dict[str, bytes]) -> str:
+    """The namespaces of an FMU's bundled modules (archive name → content), as the runtime
+    reads them (``name=namespace;…``): the packages under a hash of all their Python sources,
+    so that FMUs with the same code share them and any difference gets its own, and the
+    wrapper script (``resources/slavemodule.txt``) under a hash of that and of itself."""
+    script = files.get("resources/slavemodule.txt", b"").decode("utf-8").strip()
+    top_level = set()
+    packages = hashlib.sha256()
     for name in sorted(files):
         if name.startswith("resources/") and name.endswith(".py"):
-            digest.update(name.encode("utf-8") + b"\0" + files[name] + b"\0")
-    return "_ccpp_fmu_" + digest.hexdigest()[:16]
+            top = name[len("resources/"):].partition("/")[0].removesuffix(".py")
+            top_level.add(top)
+            if top != script:
+                packages.update(name.encode("utf-8") + b"\0" + files[name] + b"\0")
+    shared = RUNTIME_NAMESPACE_PREFIX + packages.hexdigest()[:16]
+    own = hashlib.sha256(shared.encode() + files.get(f"resources/{script}.py", b""))
+    namespaces = {name: shared for name in sorted(top_level - {script})}
+    if script:
+        namespaces[script] = RUNTIME_NAMESPACE_PREFIX + own.hexdigest()[:16]
+    return ";".join(f"{name}={namespace}" for name, namespace in namespaces.items())
 
 
-def runtime_header(xml_text: bytes, python: PythonRecord, namespace: str) -> str:
+def runtime_header(xml_text: bytes, python: PythonRecord, namespaces: str) -> str:
     """``runtime_model.h``: the FMU's identity, variable tables, log categories and boot code."""
     root = ET.fromstring(xml_text)
     cosim = root.find("CoSimulation")
@@ -135,7 +148,7 @@ def runtime_header(xml_text: bytes, python: PythonRecord, namespace: str) -> str
         f"#define MODEL_GUID {c_string(root.get('guid'))}",
         f"#define MODEL_IDENTIFIER {c_string(identifier)}",
         f"#define RUNTIME_PYTHON {c_string(python.executable)}",
-        f"#define RUNTIME_NAMESPACE {c_string(namespace)}",
+        f"#define RUNTIME_NAMESPACES {c_string(namespaces)}",
         f"#define N_VARS {size}u",
         f"static const var_info VARS[{max(size, 1)}] = {{",
         "    " + (",\n    ".join(rows) if rows else "{0, 0, 0, 0, NULL, NULL}"),
@@ -149,16 +162,16 @@ def runtime_header(xml_text: bytes, python: PythonRecord, namespace: str) -> str
     ])
 
 
-def compile_runtime(xml_text: bytes, namespace: str, out: Path,
+def compile_runtime(xml_text: bytes, namespaces: str, out: Path,
                     python: PythonRecord | None = None, compiler: str | None = None) -> Path:
-    """Compile the runtime for the FMU with this model description and module namespace
-    (:func:`module_namespace`) into ``out``."""
+    """Compile the runtime for the FMU with this model description and module namespaces
+    (:func:`module_namespaces`) into ``out``."""
     compiler = compiler or find_compiler()
     if compiler is None:
         raise NativeLoaderError("no C compiler (gcc/cc, or $CC)")
     python = python or building_python()
     with tempfile.TemporaryDirectory(prefix="ccpp_runtime_") as tmp:
-        (Path(tmp) / "runtime_model.h").write_text(runtime_header(xml_text, python, namespace),
+        (Path(tmp) / "runtime_model.h").write_text(runtime_header(xml_text, python, namespaces),
                                                    encoding="utf-8")
         command = [compiler, "-shared", "-fPIC", "-O2", "-std=gnu11", "-Wall",
                    "-fvisibility=hidden", "-Wl,-Bsymbolic", "-Wl,-z,nodelete",

@@ -7,16 +7,17 @@ has installed besides the standard library.
 
 Isolation. An FMU's ``resources`` folder holds its own copies of packages (``ccpp_cosim``,
 ``pythonfmu``, the wrapper script); another FMU, or the host, may hold other copies under the
-same names. So each FMU's modules live under a namespace of their own, ``<namespace>.<name>``
-(the namespace is a hash of the bundled sources, compiled into the runtime), always present in
-``sys.modules``: ``ccpp_cosim.model`` of an FMU is ``_ccpp_fmu_1a2b….ccpp_cosim.model`` there.
+same names. So each FMU's modules live under namespaces of their own, ``<namespace>.<name>``
+(hashes of the bundled sources, compiled into the runtime: one for the packages, one for the
+wrapper script), always present in ``sys.modules``: ``ccpp_cosim.model`` of an FMU is
+``_ccpp_fmu_1a2b….ccpp_cosim.model`` there.
 The FMU's modules run with a ``__builtins__`` whose ``__import__`` maps their absolute imports
 of bundled names into the namespace (at load, and any later import in a step); relative imports
 resolve there by themselves, and whatever looks a module up by its ``__name__`` (pickle, numba's
 cache, dataclasses) finds the right one. Nothing changes for the host: no ``sys.path`` entry, no
-module under a name of its own. Two FMUs with the same bundled sources share one namespace (the
-same code); a second copy unpacked elsewhere takes over the namespace's package paths, so
-imports that come later never look in a folder that was deleted.
+module under a name of its own. FMUs that bundle the same packages share their namespace (the
+same code, imported once); a second copy unpacked elsewhere takes over the namespace's package
+paths, so imports that come later never look in a folder that was deleted.
 """
 
 from __future__ import annotations
@@ -65,16 +66,17 @@ class _IsolatedLoader:
 
 
 class _NamespaceFinder:
-    """Meta-path finder of the modules under one FMU namespace."""
+    """Meta-path finder of the modules under one FMU's namespaces."""
 
     def __init__(self, fmu: FmuModules) -> None:
         self.fmu = fmu
 
     def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> Any:
         fmu = self.fmu
-        if not fullname.startswith(fmu.prefix):
+        namespace, _, rest = fullname.partition(".")
+        if not rest or namespace not in fmu.namespaces:
             return None
-        if path is None or "." not in fullname[len(fmu.prefix):]:
+        if path is None or "." not in rest:
             path = [fmu.resources]
         spec = importlib.machinery.PathFinder.find_spec(fullname, path, target)
         if spec is not None and hasattr(spec.loader, "exec_module"):
@@ -82,55 +84,67 @@ class _NamespaceFinder:
         return spec
 
 
-class FmuModules:
-    """The modules of one FMU's resources folder, under their own namespace."""
+def parse_namespaces(text: str) -> dict[str, str]:
+    """``name=namespace;…`` (compiled into the runtime) as a dict."""
+    pairs = (item.partition("=") for item in text.split(";") if "=" in item)
+    return {name: namespace for name, _, namespace in pairs}
 
-    def __init__(self, resources: str, namespace: str) -> None:
+
+class FmuModules:
+    """The modules of one FMU's resources folder, under namespaces of their own: the bundled
+    packages under one named by a hash of all of them (shared by FMUs that bundle the same
+    code), the wrapper script under one of its own."""
+
+    def __init__(self, resources: str, namespaces: dict[str, str]) -> None:
         self.resources = resources
-        self.namespace = namespace
-        self.prefix = namespace + "."
-        self.owned = top_level_names(resources)
+        owned = top_level_names(resources)
+        shared = next(iter(namespaces.values()), "_ccpp_fmu_unnamed")
+        self.prefix_of = {name: namespaces.get(name, shared) + "." for name in owned}
+        self.namespaces = frozenset(prefix[:-1] for prefix in self.prefix_of.values())
         self.builtins = dict(vars(builtins))
         self.builtins["__import__"] = self.import_
-        root = sys.modules.get(namespace)
-        if root is None:
-            root = ModuleType(namespace, "modules of one FMU's resources folder")
-            root.__path__ = [resources]
-            root.__package__ = namespace
-            sys.modules[namespace] = root
-        else:
-            self._relocate(root.__path__[0])
-        root.__path__[:] = [resources]
+        for namespace in self.namespaces:
+            root = sys.modules.get(namespace)
+            if root is None:
+                root = ModuleType(namespace, "modules of an FMU's resources folder")
+                root.__path__ = [resources]
+                root.__package__ = namespace
+                sys.modules[namespace] = root
+            else:
+                self._relocate(namespace, root.__path__[0])
+            root.__path__[:] = [resources]
         for finder in sys.meta_path:
-            if isinstance(finder, _NamespaceFinder) and finder.fmu.namespace == namespace:
+            if isinstance(finder, _NamespaceFinder) and finder.fmu.namespaces == self.namespaces:
                 finder.fmu = self
                 break
         else:
             sys.meta_path.insert(0, _NamespaceFinder(self))
 
-    def _relocate(self, old: str) -> None:
-        """Point the namespace's packages imported from ``old`` at this folder."""
+    def _relocate(self, namespace: str, old: str) -> None:
+        """Point the namespace's packages imported from ``old`` at this folder (the same code,
+        unpacked again: the first folder may be gone)."""
         if old == self.resources:
             return
+        prefix = namespace + "."
         for name, module in list(sys.modules.items()):
-            paths = getattr(module, "__path__", None) if name.startswith(self.prefix) else None
+            paths = getattr(module, "__path__", None) if name.startswith(prefix) else None
             if isinstance(paths, list):
                 paths[:] = [self.resources + p[len(old):] if p.startswith(old) else p
                             for p in paths]
 
     def import_(self, name: str, globals: Any = None, locals: Any = None,
                 fromlist: Any = (), level: int = 0) -> ModuleType:
-        """``__import__`` of the FMU's modules: bundled names into the namespace."""
-        if level == 0 and name.partition(".")[0] in self.owned:
-            module = _builtin_import(self.prefix + name, globals, locals, fromlist, 0)
-            return module if fromlist else sys.modules[self.prefix + name.partition(".")[0]]
+        """``__import__`` of the FMU's modules: bundled names into their namespace."""
+        prefix = self.prefix_of.get(name.partition(".")[0]) if level == 0 else None
+        if prefix is not None:
+            module = _builtin_import(prefix + name, globals, locals, fromlist, 0)
+            return module if fromlist else sys.modules[prefix + name.partition(".")[0]]
         return _builtin_import(name, globals, locals, fromlist, level)
 
     def import_module(self, name: str) -> ModuleType:
         """The module ``name`` as the FMU's code imports it."""
-        if name.partition(".")[0] in self.owned:
-            return importlib.import_module(self.prefix + name)
-        return importlib.import_module(name)
+        prefix = self.prefix_of.get(name.partition(".")[0], "")
+        return importlib.import_module(prefix + name)
 
 
 class SlaveError(RuntimeError):
@@ -176,20 +190,21 @@ def find_slave_class(module: ModuleType, base: type) -> type:
     return chosen[0]
 
 
-def load(resources: str, namespace: str) -> tuple[type, FmuModules]:
-    """The slave class named by ``resources/slavemodule.txt``, imported in isolation."""
+def load(resources: str, namespaces: str) -> tuple[type, FmuModules]:
+    """The slave class named by ``resources/slavemodule.txt``, imported in isolation
+    (``namespaces``: see :func:`parse_namespaces`)."""
     try:
         with open(os.path.join(resources, "slavemodule.txt"), encoding="utf-8") as file:
             module_name = file.readline().strip()
     except OSError as error:
         raise SlaveError(f"cannot read the slave module name: {error}") from None
-    fmu = FmuModules(resources, namespace)
+    fmu = FmuModules(resources, parse_namespaces(namespaces))
     try:
         module = fmu.import_module(module_name)
         base = _slave_base(fmu)
     except ModuleNotFoundError as error:
         missing = (error.name or "").partition(".")[0]
-        if missing and missing not in fmu.owned:
+        if missing and missing not in fmu.prefix_of:
             raise SlaveError(
                 f"the FMU needs the Python module '{missing}', which {sys.executable} "
                 f"(Python {sys.version.split()[0]}) does not have: "
