@@ -36,6 +36,7 @@ class Score:
     reviewed: int = 0
     pending: int = 0
     sampled: bool = False
+    source: str = "working tree"
 
     @property
     def score(self) -> float:
@@ -101,8 +102,10 @@ def score_of(package: str, meta: dict, completed: list, total: int,
              reviewed: set[str]) -> tuple[Score, list, list]:
     from cosmic_ray.work_item import TestOutcome, WorkerOutcome
 
+    source = meta.get("source", "working tree").removeprefix("commit ")
     score = Score(package, mutants=total, candidates=meta["candidates"],
-                  sampled=meta["sampled"] < meta["candidates"])
+                  sampled=meta["sampled"] < meta["candidates"],
+                  source=source[:7] if source != "working tree" else source)
     survivors, killed = [], []
     done = 0
     for item, result in completed:
@@ -127,15 +130,16 @@ def score_of(package: str, meta: dict, completed: list, total: int,
 
 
 def table(scores: list[Score], markdown: bool) -> str:
-    header = ("package", "mutants", "run", "killed", "(errors)", "timeout", "survived", "reviewed",
-              "not run", "score")
+    header = ("package", "source", "mutants", "after exclusions", "run", "killed", "(errors)",
+              "timeout", "survived", "reviewed", "not run", "score")
     rows = []
     for s in scores:
         value = "—" if not s.run else f"{100 * s.score:.0f} %"
         if s.standard_error:
             value += f" ± {100 * s.standard_error:.0f}"
-        rows.append((s.package, str(s.mutants), str(s.run), str(s.killed), str(s.errors), str(s.timeout),
-                     str(s.survived), str(s.reviewed), str(s.pending), value))
+        rows.append((s.package, s.source, str(s.mutants), str(s.candidates), str(s.run),
+                     str(s.killed), str(s.errors), str(s.timeout), str(s.survived), str(s.reviewed),
+                     str(s.pending), value))
     if markdown:
         lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
