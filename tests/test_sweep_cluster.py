@@ -202,6 +202,7 @@ def test_a_worker_killed_mid_sweep_costs_only_its_run_in_flight(
     marks = deployment.marks()
     assert {k: len(pids) for k, pids in marks.items()} == {**{k: 1 for k in range(1, 9)}, 7: 2}
     assert victim in marks[7] and len(set(marks[7])) == 2  # run again by another process
+    deployment.client.wait_for_workers(2, timeout=BOOT_TIMEOUT_S)  # the nanny's new worker
 
     final = read_table(result.table)
     alone = serial_rows(spec, tmp_path / "serial")
@@ -226,6 +227,7 @@ def test_fmus_are_shipped_to_workers_that_cannot_see_the_clients_build(
                         "parameters": {"lag.K": [0.5, 2.0, 3.0]},
                         "figures": {"y": {"signal": "lag.y", "kind": "final"}}},
                        system=parse_system(system))
+    deployment.client.wait_for_workers(2, timeout=BOOT_TIMEOUT_S)  # after a killed worker
     # through the deployment's scheduler file, as a batch script hands it over
     result = run_sweep(spec, tmp_path / "out", scheduler=str(deployment.scheduler_file),
                        progress=False)

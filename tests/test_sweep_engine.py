@@ -117,9 +117,9 @@ def _tasks_on_scheduler(dask_scheduler: object) -> int:
 
 def test_runs_stream_through_a_window_the_size_of_the_cluster(client: object,
                                                               tmp_path: Path) -> None:
-    """40 runs on 2 single-thread workers: never more than the window (2 per thread) of tasks
-    on the scheduler or futures in the client, whatever the timing (the client releases a
-    finished run before it submits the next, on the same ordered stream), every row there."""
+    """40 runs on 2 single-thread workers: never more than the window (2 per thread) of
+    futures in the client, nor on the scheduler more than the window plus the finished runs
+    whose release it has not handled yet (at most one window), every row there."""
     import threading
 
     from ccpp_cosim.sweep.engine import WINDOW_PER_THREAD
@@ -145,7 +145,7 @@ def test_runs_stream_through_a_window_the_size_of_the_cluster(client: object,
     assert (result.ran, result.failed) == (40, 0)
     table = read_table(result.table)
     np.testing.assert_allclose(table["y_end"], table["lag.K"] * (1 - math.exp(-0.5)), rtol=1e-9)
-    assert len(seen) > 5 and max(tasks for tasks, _ in seen) <= window
+    assert len(seen) > 5 and max(tasks for tasks, _ in seen) <= 2 * window
     assert max(futures for _, futures in seen) <= window
     assert max(tasks for tasks, _ in seen) >= 1  # the watch saw the sweep's tasks
 
