@@ -120,7 +120,7 @@ def first_failure(output: str) -> str:
     return "(exit status only)"
 
 
-def check(number: int, mistake: Mistake, root: Path, env: dict[str, str], timeout: float) -> tuple[str, str]:
+def check(mistake: Mistake, root: Path, env: dict[str, str], timeout: float) -> tuple[str, str]:
     """Apply one mistake, run its tests, restore: (verdict, detail)."""
     path = root / mistake.path
     original = path.read_text(encoding="utf-8")
@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
             mistake = MISTAKES[n - 1]
             print(f"[{n}/{len(MISTAKES)}] {mistake.title} ...", flush=True)
             started = time.monotonic()
-            verdict, detail = check(n, mistake, root, env, args.timeout)
+            verdict, detail = check(mistake, root, env, args.timeout)
             seconds = time.monotonic() - started
             print(f"[{n}/{len(MISTAKES)}] {verdict}: {detail} ({seconds:.0f} s)", flush=True)
             rows.append((n, mistake.title, mistake.path, verdict, detail))
