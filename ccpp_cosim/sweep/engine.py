@@ -177,7 +177,7 @@ def dask_client(n_workers: int | None = None, scheduler: str | None = None) -> I
     # Dask's scratch space (the workers' folders, spill and lock files) goes with the cluster.
     with tempfile.TemporaryDirectory(prefix="ccpp_dask_") as scratch, \
             dask.config.set({"distributed.scheduler.allowed-failures": 1,
-                             "temporary-directory": scratch}), \
+                             "temporary-directory": scratch, **QUIET_WORKERS}), \
             LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                          host="127.0.0.1", dashboard_address=None) as cluster, \
             Client(cluster) as client:
@@ -265,6 +265,12 @@ def _mark_interrupted(out_dir: Path) -> None:
         data["status"] = "interrupted"
         manifest.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
+
+#: Settings of a local cluster's workers that take the interpreter lock from the run: the
+#: statistical profiler (samples every thread's stack each 10 ms), the GIL-contention monitor
+#: (each 1 ms, when gilknocker is installed).
+QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.system-monitor.gil.enabled": False}
 
 #: Runs in flight per worker thread: enough that no worker waits for its next run, few enough
 #: that the scheduler's graph and the client's futures stay the size of the cluster, not of the
