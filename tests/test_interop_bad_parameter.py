@@ -11,9 +11,11 @@ terminate and free, and never crashes. What each tool then does is its own:
 
 from __future__ import annotations
 
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import textwrap
 from pathlib import Path
 
@@ -43,10 +45,23 @@ def bad_ssp(tmp_path_factory) -> Path:
     return export_ssp(spec, root / "bad.ssp", fmu_dir=root / "fmus")
 
 
+def _tidy_run(command: list[str], tmp: Path) -> subprocess.CompletedProcess:
+    """Run in the session's temp dir (the FMUs' compiled-kernel cache is there, warm), and
+    remove the copies the tools unpack into it and leave there (ecos always, libcosim when it
+    aborts)."""
+    temp = Path(tempfile.gettempdir())
+    patterns = ("ecos_ssp_*", "libcosim_*")
+    before = {path for pattern in patterns for path in temp.glob(pattern)}
+    try:
+        return subprocess.run(command, cwd=tmp, capture_output=True, text=True, timeout=300,
+                              env=interop.clean_environment(TMPDIR=str(temp)))
+    finally:
+        for folder in {path for pattern in patterns for path in temp.glob(pattern)} - before:
+            shutil.rmtree(folder, ignore_errors=True)
+
+
 def _child(code: str, *args: str, tmp: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(code), *args], cwd=tmp,
-                          capture_output=True, text=True, timeout=300,
-                          env=interop.clean_environment(TMPDIR=str(tmp)))
+    return _tidy_run([sys.executable, "-c", textwrap.dedent(code), *args], tmp)
 
 
 def _assert_clean_refusal(done: subprocess.CompletedProcess, tool: str) -> None:
@@ -110,10 +125,8 @@ def test_ecos_cli_runs_on_a_refusing_fmu_and_logs_its_message(bad_ssp, tmp_path)
     pytest.importorskip("ecospy", reason="ecospy not installed")
     ecos = interop.ecos_binaries(tmp_path / "ecos")
     step = load_system(systems.resolve(None)).step
-    done = subprocess.run([str(ecos), "simulate", "--path", str(bad_ssp), "--stepSize",
-                           repr(step), "--stopTime", repr(STEPS * step), "--noParallel",
-                           "--parameterSet", PARAMETER_SET_NAME, "--logLevel", "debug"],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=300,
-                          env=interop.clean_environment(TMPDIR=str(tmp_path)))
+    done = _tidy_run([str(ecos), "simulate", "--path", str(bad_ssp), "--stepSize", repr(step),
+                      "--stopTime", repr(STEPS * step), "--noParallel", "--parameterSet",
+                      PARAMETER_SET_NAME, "--logLevel", "debug"], tmp_path)
     _assert_clean_refusal(done, "ecos CLI")
     _assert_refused_throughout(done.stdout + done.stderr)
