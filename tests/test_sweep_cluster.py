@@ -75,6 +75,15 @@ class Deployment:
         self.scheduler_file = root / "scheduler.json"
         self.processes: list[subprocess.Popen] = []
         self.worker_dirs: list[Path] = []
+        self.client: object = None
+        try:
+            self._boot(workers)
+        except BaseException:
+            self.close()  # no scheduler or worker outlives a deployment that failed to start
+            raise
+
+    def _boot(self, workers: int) -> None:
+        root = self.root
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(
             [str(TESTS), os.environ.get("PYTHONPATH", "")]),
             GATE_VARIABLE: str(self.gate), MARKERS_VARIABLE: str(self.markers)}
@@ -117,7 +126,8 @@ class Deployment:
         return found
 
     def close(self) -> None:
-        self.client.close()
+        if self.client is not None:
+            self.client.close()
         for process in reversed(self.processes):
             process.send_signal(signal.SIGINT)
         for process in self.processes:
