@@ -25,7 +25,9 @@ def fmu_cache_root() -> Path:
 
 def _fingerprint(source: FmuSource) -> str:
     digest = hashlib.sha256()
-    files = sorted(PACKAGE_DIR.rglob("*.py")) + [source.script]
+    # Everything an FMU carries from the package: its code, the runtime's C sources, data tables.
+    files = sorted(path for path in PACKAGE_DIR.rglob("*")
+                   if path.is_file() and "__pycache__" not in path.parts) + [source.script]
     if source.readme.is_file():
         files.append(source.readme)
     for path in files:
