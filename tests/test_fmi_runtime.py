@@ -400,7 +400,9 @@ def test_percent_encoded_and_utf8_resource_paths(script_host, unpacked, tmp_path
 _FMPY_CHILD = textwrap.dedent("""
     import sys
     if sys.argv[1] == "without":  # as on a machine without ccpp-cosim installed
-        sys.path[:] = [p for p in sys.path if not p.startswith({repo!r})]
+        # the checkout's own folders, not a virtual environment kept inside the checkout
+        sys.path[:] = [p for p in sys.path
+                       if not p.startswith({repo!r}) or p.startswith(sys.prefix)]
         sys.meta_path[:] = [f for f in sys.meta_path if "__editable__" not in repr(f)]
     from fmpy import simulate_fmu
     for fmu in sys.argv[2:]:

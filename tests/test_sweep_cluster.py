@@ -87,9 +87,11 @@ class Deployment:
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(
             [str(TESTS), os.environ.get("PYTHONPATH", "")]),
             GATE_VARIABLE: str(self.gate), MARKERS_VARIABLE: str(self.markers)}
+        scheduler_temp = root / "scheduler-tmp"  # its dask-scratch-space, as a deployment's own
+        scheduler_temp.mkdir(exist_ok=True)
         self._start([sys.executable, "-m", "dask", "scheduler", "--host",
                      "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file",
-                     str(self.scheduler_file)], root, env)
+                     str(self.scheduler_file)], root, {**env, "TMPDIR": str(scheduler_temp)})
         _wait(self._scheduler_written, "the scheduler")
         self.address = json.loads(self.scheduler_file.read_text())["address"]
         for k in range(workers):
