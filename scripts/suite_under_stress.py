@@ -6,9 +6,10 @@ A suite that passes only in its file order, or only on an idle machine, hides or
     python scripts/suite_under_stress.py                      # seeds 1 and 2, then 2 busy processes
     python scripts/suite_under_stress.py --seeds 7 --busy 0   # one shuffled run only
 
-Each run is ``python -m pytest -q -p random_order --random-order-bucket=global
---random-order-seed=N`` (pytest-random-order, in the test extra), or the plain suite with N
-processes spinning on the CPU beside it. The pytest summary line of each run and its wall time
+Each run is ``python -m pytest -q -p random_order --random-order-bucket=B --random-order-seed=N``
+(pytest-random-order, in the test extra; bucket ``module`` shuffles the modules and the tests in
+each, ``global`` mixes all tests, re-creating module fixtures as it goes, much slower), or the
+plain suite with N processes spinning on the CPU beside it. The pytest summary line of each run and its wall time
 are printed; the exit code is 0 only if every run passed.
 """
 
@@ -53,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, nargs="*", default=[1, 2], metavar="N",
                         help="random-order seeds, one shuffled run each (default: 1 2)")
+    parser.add_argument("--bucket", choices=("module", "package", "global"), default="module",
+                        help="what is shuffled (default: module)")
     parser.add_argument("--busy", type=int, default=2, metavar="N",
                         help="CPU-bound processes beside one plain run (default: 2; 0: no run)")
     args = parser.parse_args(argv)
@@ -60,8 +63,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--busy {args.busy}: must be 0 or more")
     ok = True
     for seed in args.seeds:
-        ok &= run_suite(["-p", "random_order", "--random-order-bucket=global",
-                         f"--random-order-seed={seed}"], f"random order, seed {seed}")
+        ok &= run_suite(["-p", "random_order", f"--random-order-bucket={args.bucket}",
+                         f"--random-order-seed={seed}"], f"random order ({args.bucket}), seed {seed}")
     if args.busy:
         stop = multiprocessing.Event()
         spinners = [multiprocessing.Process(target=spin, args=(stop,), daemon=True)
