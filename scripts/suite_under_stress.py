@@ -9,8 +9,8 @@ A suite that passes only in its file order, or only on an idle machine, hides or
 Each run is ``python -m pytest -q -p random_order --random-order-bucket=B --random-order-seed=N``
 (pytest-random-order, in the test extra; bucket ``module`` shuffles the modules and the tests in
 each, ``global`` mixes all tests, re-creating module fixtures as it goes, much slower), or the
-plain suite with N processes spinning on the CPU beside it. The pytest summary line of each run and its wall time
-are printed; the exit code is 0 only if every run passed.
+plain suite with N processes spinning on the CPU beside it. The pytest summary line of each run
+and its wall time are printed; the exit code is 0 only if every run passed.
 """
 
 from __future__ import annotations
@@ -63,8 +63,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--busy {args.busy}: must be 0 or more")
     ok = True
     for seed in args.seeds:
+        label = f"random order ({args.bucket}), seed {seed}"
         ok &= run_suite(["-p", "random_order", f"--random-order-bucket={args.bucket}",
-                         f"--random-order-seed={seed}"], f"random order ({args.bucket}), seed {seed}")
+                         f"--random-order-seed={seed}"], label)
     if args.busy:
         stop = multiprocessing.Event()
         spinners = [multiprocessing.Process(target=spin, args=(stop,), daemon=True)
