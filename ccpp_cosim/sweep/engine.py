@@ -174,9 +174,12 @@ def dask_client(n_workers: int | None = None, scheduler: str | None = None) -> I
     forget_fmu_resources()  # the workers inherit sys.path: not an FMU's bundled packages
     # A run that takes its worker process down (a crash in native FMU code) is tried once more
     # on a fresh worker, then recorded as failed, rather than killing four workers in turn.
+    # A worker holds only the run it is computing (worker-saturation 1: the others wait on the
+    # scheduler), so a worker that dies takes no queued run's retry with it.
     # Dask's scratch space (the workers' folders, spill and lock files) goes with the cluster.
     with tempfile.TemporaryDirectory(prefix="ccpp_dask_") as scratch, \
             dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                             "distributed.scheduler.worker-saturation": 1.0,
                              "temporary-directory": scratch, **QUIET_WORKERS}), \
             LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                          host="127.0.0.1", dashboard_address=None) as cluster, \
