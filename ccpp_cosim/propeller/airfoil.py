@@ -31,6 +31,7 @@ wrap α − π·floor(α/π + ½) is skipped for |α| < 1.5 rad, where it is exa
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -271,16 +272,31 @@ class TableAirfoil:
 NEURALFOIL_TABLE = Path(__file__).resolve().parent / "data" / "naca0009_neuralfoil.csv"
 
 
+def _read_now(path: Path) -> str | None:
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError:
+        return None
+
+
+# Read at import: FMUs bundling the same code share one imported copy of it, whose folder (the
+# first FMU's unpacked resources) may be gone by the time a later FMU first asks for the table.
+_SHIPPED_TABLES = {NEURALFOIL_TABLE: _read_now(NEURALFOIL_TABLE)}
+
+
 def read_polar_table(path: Path, name: str) -> TableAirfoil:
     """A :class:`TableAirfoil` from a CSV of ``log10_re,alpha_deg,cl,cd,…`` rows (``#`` lines:
     its source), Re-major as scripts/naca0009_polar.py writes it. The lift slope: least squares
     through the origin over |α| ≤ 5° at Re = 1e5 (or the nearest row)."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ModelError(f"airfoil {name}: cannot read {path}: {error.strerror}") from None
+    text = _SHIPPED_TABLES.get(path)
+    if text is None:
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as error:
+            raise ModelError(f"airfoil {name}: cannot read {path}: {error.strerror}") from None
     source = " ".join(line.lstrip("# ") for line in text.splitlines() if line.startswith("#"))
-    data = np.loadtxt(path, delimiter=",", comments="#", skiprows=2, usecols=(0, 1, 2, 3))
+    data = np.loadtxt(io.StringIO(text), delimiter=",", comments="#", skiprows=2,
+                      usecols=(0, 1, 2, 3))
     log_re, alpha = np.unique(data[:, 0]), np.unique(data[:, 1])
     if data.shape[0] != log_re.size * alpha.size:
         raise ModelError(f"airfoil {name}: {path} is not a full grid of Re x alpha")
