@@ -160,10 +160,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     spec = _prepared(args)
     pacer = None
-    if args.hil and not args.no_pacing:
-        from ccpp_cosim.hw.pacing import WallClockPacer
+    if args.hil:  # paced or not, the link's figures go into run.json
+        from ccpp_cosim.hw.hil_pacer import HilPacer
 
-        pacer = WallClockPacer(t_start=spec.start_time)
+        pacer = HilPacer(paced=not args.no_pacing, t_start=spec.start_time)
     # The output folder is checked before the FMUs load; a new run folder is made once the
     # system has passed its checks (a refused system leaves no empty folder).
     out = explicit_out(args.out, args.overwrite) if args.out is not None else None

@@ -13,6 +13,7 @@ directions on its side; ``emulate_wire_time`` instead makes this end wait each f
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
@@ -115,7 +116,12 @@ class SequenceTracker:
 
 
 class Link:
-    """A framed, sequenced connection to the rig over pyserial."""
+    """A framed, sequenced connection to the rig over pyserial.
+
+    One thread reads (the stepping thread: :meth:`receive`, :meth:`request`); :meth:`send` may
+    also be called from other threads (an operator's emergency stop): frames are written whole
+    and numbered in the order written.
+    """
 
     def __init__(self, port: str, baudrate: int = 115200, emulate_wire_time: bool = False) -> None:
         self.port = port
@@ -126,6 +132,7 @@ class Link:
         self._rx_seq = SequenceTracker(self.counters)
         self._tx_seq = 0
         self._pending: list[Frame] = []
+        self._write_lock = threading.Lock()
         try:
             self._serial = serial.serial_for_url(port, baudrate=self.baudrate, timeout=POLL,
                                                  write_timeout=1.0)
@@ -164,21 +171,22 @@ class Link:
 
     def send(self, msg_type: int, payload: bytes = b"") -> int:
         """Send one frame; returns its sequence number."""
-        if not self._open:
-            raise LinkClosed(f"{self.port}: link is closed")
-        self._tx_seq = (self._tx_seq + 1) & 0xFFFF
-        ack = self._rx_seq.last if self._rx_seq.last is not None else 0
-        data = encode_frame(Frame(msg_type, self._tx_seq, ack, payload))
-        if self.emulate_wire_time:
-            time.sleep(wire_time(len(data), self.baudrate))
-        try:
-            self._serial.write(data)
-        except (serial.SerialException, OSError) as error:
-            self.close()
-            self._closed_why = f"write failed: {error}"
-            raise LinkClosed(f"{self.port}: write failed: {error}") from error
-        self.counters.frames_sent += 1
-        return self._tx_seq
+        with self._write_lock:
+            if not self._open:
+                raise LinkClosed(f"{self.port}: link is closed")
+            self._tx_seq = seq = (self._tx_seq + 1) & 0xFFFF
+            ack = self._rx_seq.last if self._rx_seq.last is not None else 0
+            data = encode_frame(Frame(msg_type, seq, ack, payload))
+            if self.emulate_wire_time:
+                time.sleep(wire_time(len(data), self.baudrate))
+            try:
+                self._serial.write(data)
+            except (serial.SerialException, OSError) as error:
+                self._closed_why = f"write failed: {error}"
+                self.close()
+                raise LinkClosed(f"{self.port}: write failed: {error}") from error
+            self.counters.frames_sent += 1
+        return seq
 
     def _read_available(self, timeout: float) -> None:
         """Read what arrives within ``timeout`` (at most one poll) into the pending frames."""

@@ -16,6 +16,13 @@ stays IDLE, safe); the first ``step`` arms the rig; each step sends the inputs h
 and takes the telemetry of the reply. In lockstep (emulator) the reply is the state at t + dt; on a
 real rig it is sampled when the command arrives, one communication step earlier.
 
+Live figures and operator controls (:mod:`ccpp_cosim.hw.monitor`): :attr:`HardwareProxy.monitor`
+(also found by ``ccpp_cosim.hw.monitor.latest()``) gives a thread-safe snapshot of the link's
+counters, round trips, retries, missed steps and the rig's clock lag, and the thread-safe
+``emergency_stop(reason)`` (SAFE at once from the calling thread, the run ends at its next step
+with a RigFault naming the reason), ``disarm()`` (SAFE at once, the run goes on with the rig held
+IDLE, telemetry by HEARTBEAT) and ``arm()`` (the next step arms the rig and commands resume).
+
 Every way out — :meth:`terminate`, a bad input, a lost link, a rig fault, any exception including
 KeyboardInterrupt — commands the rig to its safe state (SAFE: motor disabled, actuators held)
 before it returns. If the host dies without that, the rig's watchdog does it.
@@ -33,11 +40,14 @@ import math
 import time
 import weakref
 
+from ccpp_cosim.hw import monitor as link_monitor
 from ccpp_cosim.hw.limits import WATCHDOG_MS
 from ccpp_cosim.hw.link import Link, LinkClosed
+from ccpp_cosim.hw.monitor import LinkMonitor, LinkSnapshot, RoundTrips
 from ccpp_cosim.hw.protocol import (DT_MAX, PROTOCOL_VERSION, PULSE_RATE_MAX, V_REF_MAX,
-                                    Command, FaultFlag, Frame, Hello, Identity, MsgType, Nack,
-                                    NackCode, ProtocolError, Telemetry)
+                                    Capability, Command, FaultFlag, Frame, Hello, Identity,
+                                    MsgType, Nack, NackCode, ProtocolError, Status,
+                                    Telemetry)
 from ccpp_cosim.hw.states import RigState
 from ccpp_cosim.model import Model, ModelError, boolean, integer, real, string
 
@@ -48,6 +58,10 @@ HEARTBEAT_STATES = frozenset({RigState.IDLE, RigState.ARMED, RigState.RUNNING})
 COMMAND_STATES = frozenset({RigState.RUNNING})
 
 HANDSHAKE_TIMEOUT = 0.25   # s, shortest wait for each reply of the handshake
+#: s: a rig clock this far behind the host's is reported (a real rig's crystal drifts by about
+#: 50 ppm: 3 ms in a minute; a rig stub whose plant cannot keep real time falls far behind).
+CLOCK_LAG_WARNING = 0.1
+PERCENTILE_EVERY = 32      # steps between refreshes of the round-trip percentiles (and at the end)
 
 COUNTER_OUTPUTS = {
     "link_crc_errors": "crc_errors", "link_framing_errors": "framing_errors",
@@ -64,6 +78,14 @@ class RigFault(ModelError):
     """The rig reports FAULT or refused a request; the message names the flags or the code."""
 
 
+class Refused(RigFault):
+    """The rig answered a request with NACK ``code``."""
+
+    def __init__(self, message: str, code: int) -> None:
+        super().__init__(message)
+        self.code = code
+
+
 def _safe_on_exit(link: Link) -> None:
     """Last resort at interpreter exit or garbage collection: SAFE without waiting, then close."""
     if link.is_open:
@@ -72,6 +94,18 @@ def _safe_on_exit(link: Link) -> None:
         except (LinkClosed, OSError):
             pass
         link.close()
+
+
+def _sender(link: Link):
+    """SAFE on ``link`` from any thread, without waiting for the reply (which the stepping
+    thread drops as stale); False if the link is closed."""
+    def send_safe() -> bool:
+        try:
+            link.send(MsgType.SAFE)
+            return True
+        except (LinkClosed, OSError):
+            return False
+    return send_safe
 
 
 def fault_names(flags: int) -> str:
@@ -125,6 +159,13 @@ class HardwareProxy(Model):
         self._step_index = 0
         self._consecutive_failures = 0
         self._last_time_us: int | None = None
+        self.monitor: LinkMonitor | None = None
+        self._round_trips = RoundTrips()
+        self._retries = 0
+        self._clock_offset: float | None = None    # s, least host time minus rig time seen
+        self._clock_lag: float | None = None
+        self._clock_lag_max: float | None = None
+        self._lag_warned = False
 
     # ------------------------------------------------------------ life cycle
 
@@ -151,6 +192,12 @@ class HardwareProxy(Model):
         self._armed = False
         self._step_index = 0
         self._consecutive_failures = 0
+        self._round_trips = RoundTrips()
+        self._retries = 0
+        self._clock_offset = self._clock_lag = self._clock_lag_max = None
+        self._lag_warned = False
+        self.monitor = LinkMonitor(self.port, _sender(self._link))
+        link_monitor.register(self.monitor)
         try:
             self._handshake()
         except BaseException:
@@ -179,6 +226,7 @@ class HardwareProxy(Model):
         if reply is None:
             raise LinkError(f"port = {self.port!r}: no telemetry from the rig")
         self._take_telemetry(self._decode(Telemetry, reply), "HEARTBEAT")
+        self._publish()
         log.info("rig %s (serial %d, firmware %s) on %s", self.identity.rig_id,
                  self.identity.serial_number, self.identity.firmware, self.port)
 
@@ -202,6 +250,12 @@ class HardwareProxy(Model):
                 if reply is None:
                     log.warning("%s: rig did not confirm SAFE (%s); its watchdog takes over",
                                 self.port, reason)
+                elif reply.type == MsgType.STATUS:
+                    try:
+                        status = Status.unpack(reply.payload)
+                        self.rig_state, self.fault_flags = status.state, status.faults
+                    except ProtocolError:
+                        pass
             except (LinkClosed, OSError):
                 pass
         link.close()
@@ -209,6 +263,7 @@ class HardwareProxy(Model):
             self._finalizer.detach()
         self._armed = False
         self._update_counters(link)
+        self._publish(link)
 
     # ------------------------------------------------------------ stepping
 
@@ -227,8 +282,28 @@ class HardwareProxy(Model):
         try:
             self._step(t, dt)
         except BaseException as error:
+            stop = self.monitor.stop_reason if self.monitor is not None else ""
             self.close(reason=f"{type(error).__name__}: {error}")
+            if stop and not isinstance(error, KeyboardInterrupt):
+                raise RigFault(f"emergency stop at t = {t:.9g} s ({stop}): rig commanded "
+                               "SAFE") from None
             raise
+        finally:
+            self._publish()
+
+    # ------------------------------------------------------------ operator controls
+
+    def emergency_stop(self, reason: str = "operator") -> bool:
+        """Thread-safe: the rig SAFE now, the run ends at its next step (see the module)."""
+        return self.monitor.emergency_stop(reason) if self.monitor is not None else False
+
+    def disarm(self) -> bool:
+        """Thread-safe: the rig SAFE now, held IDLE while the run goes on, until :meth:`arm`."""
+        return self.monitor.disarm() if self.monitor is not None else False
+
+    def arm(self) -> bool:
+        """Thread-safe: the next step arms the rig again and commands resume."""
+        return self.monitor.arm() if self.monitor is not None else False
 
     def _step(self, t: float, dt: float) -> None:
         self._check_inputs()
@@ -238,18 +313,20 @@ class HardwareProxy(Model):
             raise ModelError(f"communication step dt = {dt!r} s: the rig accepts up to "
                              f"{DT_MAX:g} s")
         self._step_index += 1
+        monitor = self.monitor
+        if monitor is not None and monitor.stop_reason:
+            raise RigFault(f"emergency stop ({monitor.stop_reason})")
         started = time.perf_counter()
-        reply = None
-        if not self._armed:
-            reply = self._exchange(MsgType.ARM, b"", MsgType.STATUS, self.retries + 1)
-            self._armed = reply is not None
-        if self._armed:
-            command = Command.from_si(
-                self.v_ref, self.enable, self.direction,
-                tuple(getattr(self, f"pulse_rate_{j}") for j in (1, 2, 3)),
-                tuple(getattr(self, f"direction_{j}") for j in (1, 2, 3)),
-                self._step_index, dt).pack()
-            reply = self._exchange(MsgType.COMMAND, command, MsgType.TELEMETRY, self.retries + 1)
+        try:
+            reply, request = self._command_exchange(dt)
+        except Refused as error:
+            # an operator's SAFE overtook this step's request: the rig refused it as not armed
+            if not (monitor is not None and monitor.held and error.code == NackCode.BAD_STATE):
+                raise
+            if monitor.stop_reason:
+                raise RigFault(f"emergency stop ({monitor.stop_reason})") from None
+            self._armed = False
+            reply, request = self._command_exchange(dt)
         self._update_counters(self._link)
         if reply is None:
             self._step_failed(t)
@@ -257,7 +334,28 @@ class HardwareProxy(Model):
         self._consecutive_failures = 0
         self.link_ok = True
         self.round_trip = time.perf_counter() - started
-        self._take_telemetry(self._decode(Telemetry, reply), "COMMAND")
+        self._round_trips.add(self.round_trip)
+        self._take_telemetry(self._decode(Telemetry, reply), request)
+
+    def _command_exchange(self, dt: float) -> tuple[Frame | None, str]:
+        """This step's request and its reply: COMMAND (arming first if needed), or, while the
+        operator holds the rig, SAFE once and then HEARTBEAT. (reply or None, request name)"""
+        attempts = self.retries + 1
+        if self.monitor is not None and self.monitor.held:
+            if self._armed:
+                self._armed = self._exchange(MsgType.SAFE, b"", MsgType.STATUS, attempts) is None
+            return self._exchange(MsgType.HEARTBEAT, b"", MsgType.TELEMETRY, attempts), \
+                "HEARTBEAT"
+        if not self._armed:
+            self._armed = self._exchange(MsgType.ARM, b"", MsgType.STATUS, attempts) is not None
+            if not self._armed:
+                return None, "ARM"
+        command = Command.from_si(
+            self.v_ref, self.enable, self.direction,
+            tuple(getattr(self, f"pulse_rate_{j}") for j in (1, 2, 3)),
+            tuple(getattr(self, f"direction_{j}") for j in (1, 2, 3)),
+            self._step_index, dt).pack()
+        return self._exchange(MsgType.COMMAND, command, MsgType.TELEMETRY, attempts), "COMMAND"
 
     def _step_failed(self, t: float) -> None:
         self._consecutive_failures += 1
@@ -275,7 +373,8 @@ class HardwareProxy(Model):
                   attempts: int, timeout: float | None = None) -> Frame | None:
         """Request with resends; None if no valid reply. A NACK raises RigFault."""
         assert self._link is not None
-        for _ in range(attempts):
+        for attempt in range(attempts):
+            self._retries += attempt > 0
             try:
                 reply = self._link.request(msg_type, payload, {expect}, timeout or self.timeout)
             except LinkClosed as error:     # a closed port does not come back: say so at once
@@ -286,9 +385,9 @@ class HardwareProxy(Model):
             if reply.type == MsgType.NACK:
                 nack = Nack.unpack(reply.payload)
                 self.rig_state, self.fault_flags = nack.state, nack.faults
-                raise RigFault(f"rig refused {msg_type.name}: {_nack_name(nack.code)} (rig "
-                               f"{_state_name(nack.state)}, fault_flags = {nack.faults} "
-                               f"({fault_names(nack.faults)}))")
+                raise Refused(f"rig refused {msg_type.name}: {_nack_name(nack.code)} (rig "
+                              f"{_state_name(nack.state)}, fault_flags = {nack.faults} "
+                              f"({fault_names(nack.faults)}){self._lag_note()})", nack.code)
             return reply
         return None
 
@@ -304,7 +403,7 @@ class HardwareProxy(Model):
         if telemetry.state == RigState.FAULT:
             self.rig_state, self.fault_flags = telemetry.state, telemetry.faults
             raise RigFault(f"rig in FAULT, fault_flags = {telemetry.faults} "
-                           f"({fault_names(telemetry.faults)})")
+                           f"({fault_names(telemetry.faults)}){self._lag_note()}")
         allowed = HEARTBEAT_STATES if request == "HEARTBEAT" else COMMAND_STATES
         if telemetry.state not in allowed:
             raise RigFault(f"port = {self.port!r}: rig telemetry after {request}: state = "
@@ -319,11 +418,63 @@ class HardwareProxy(Model):
             raise RigFault(f"port = {self.port!r}: rig telemetry: time_us = {telemetry.time_us} "
                            f"runs backwards (rig_time {rig_time:.6f} s after {previous_s:.6f} s)")
         self._last_time_us = telemetry.time_us
+        self._track_clock(rig_time)
         self.hall_speed_rpm = telemetry.hall_speed_rpm
         self.V_pot_1, self.V_pot_2, self.V_pot_3 = telemetry.v_pots
         self.rig_state = telemetry.state
         self.fault_flags = telemetry.faults
         self.rig_time = rig_time
+
+    def _track_clock(self, rig_time: float) -> None:
+        """How far the rig's clock has fallen behind the host's since the first reply [s]
+        (real-time rigs only: a lockstep rig's clock is its plant's)."""
+        if self.identity is None or self.identity.capabilities & Capability.LOCKSTEP:
+            return
+        offset = time.perf_counter() - rig_time
+        if self._clock_offset is None or offset < self._clock_offset:
+            self._clock_offset = offset
+        self._clock_lag = offset - self._clock_offset
+        self._clock_lag_max = max(self._clock_lag_max or 0.0, self._clock_lag)
+        if self._clock_lag > CLOCK_LAG_WARNING and not self._lag_warned:
+            self._lag_warned = True
+            log.warning("%s: the rig's clock is %.3f s behind the host's: the rig (or a rig "
+                        "stub's plant) does not keep real time; its replies are that late",
+                        self.port, self._clock_lag)
+
+    def _lag_note(self) -> str:
+        """For a fault message: the rig's clock lag, when it is large enough to be the cause."""
+        lag = self._clock_lag_max
+        if lag is None or lag <= CLOCK_LAG_WARNING:
+            return ""
+        return (f"; the rig's clock had fallen up to {lag:.3f} s behind the host's: a rig, or "
+                "a rig stub's plant, that cannot keep real time (host load) rather than a fault "
+                "of the rig's hardware")
+
+    def _publish(self, link: Link | None = None) -> None:
+        """A fresh snapshot for the monitor (any thread may read it)."""
+        if self.monitor is None:
+            return
+        link = link or self._link
+        rtt = self._round_trips
+        monitor = self.monitor
+        last = monitor.snapshot()
+        final = link is None or link is not self._link
+        if final or rtt.count % PERCENTILE_EVERY == 0 or not last.round_trip_p50:
+            p50, p99, p999 = rtt.percentiles()
+        else:
+            p50, p99, p999 = last.round_trip_p50, last.round_trip_p99, last.round_trip_p999
+        monitor.publish(LinkSnapshot(
+            port=self.port, open=link is not None and link.is_open and link is self._link,
+            armed=self._armed, held=monitor.held, stop_requested=monitor.stop_reason,
+            rig_state=self.rig_state, fault_flags=self.fault_flags, rig_time=self.rig_time,
+            hall_speed_rpm=self.hall_speed_rpm, v_pots=(self.V_pot_1, self.V_pot_2, self.V_pot_3),
+            steps=self._step_index, missed_steps=self.link_failed_steps, retries=self._retries,
+            round_trip_last=rtt.last, round_trip_mean=rtt.mean, round_trip_std=rtt.std,
+            round_trip_min=rtt.min if rtt.count else 0.0, round_trip_max=rtt.max,
+            round_trip_p50=p50, round_trip_p99=p99, round_trip_p999=p999,
+            rig_clock_lag=self._clock_lag, rig_clock_lag_max=self._clock_lag_max,
+            counters=link.counters.as_dict() if link is not None else last.counters,
+            published=time.monotonic()))
 
     def _update_counters(self, link: Link) -> None:
         counters = link.counters
@@ -359,4 +510,4 @@ def _unwrap_time(previous: float, time_us: int) -> float:
     return value * 1e-6
 
 
-__all__ = ["HardwareProxy", "LinkError", "RigFault", "ProtocolError"]
+__all__ = ["HardwareProxy", "LinkError", "RigFault", "Refused", "ProtocolError"]
