@@ -38,9 +38,11 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
+from ccpp_cosim.controller import samples
 from ccpp_cosim.controller.pid import AntiWindup, PidGains, PidSettings
-from ccpp_cosim.controller.pitch_loop import PitchLoop, PitchSettings, target_displacements
-from ccpp_cosim.controller.speed_loop import SpeedLoop
+from ccpp_cosim.controller.pitch_loop import (PitchLoop, PitchSettings, check_manual,
+                                              target_displacements)
+from ccpp_cosim.controller.speed_loop import SpeedLoop, check_knob
 from ccpp_cosim.model import Model, ModelError, Variable, boolean, integer, real, values_getter
 
 #: Default speed gains: Ziegler–Nichols PI from a relay experiment on the project's motor model
@@ -189,9 +191,13 @@ class CcppController(Model):
         self._allocator = None
         self._demand: tuple[float, float, float] | None = None
         self._next_allocation = start_time
-        self._reset_was = False
-        self._t0 = start_time
-        self._samples_done = 0
+        self._work = samples.workspace(self.speed_loop, self.pitch_loop)
+        self._clock = self._work[samples.W_CLOCK:samples.W_CLOCK + samples.N_CLOCK]
+        self._clock[samples.K_T0] = start_time
+        self._clock[samples.K_TS] = self.sample_time
+        self._u = self._work[samples.W_INPUTS:samples.W_INPUTS + samples.N_INPUTS]
+        self._reals = self._work[samples.W_REALS:]
+        self._integers, self._booleans = samples.output_arrays()
         self.require_finite_inputs()
         self.v_ref = self.v_ref_min
         self.enable = False
@@ -237,56 +243,49 @@ class CcppController(Model):
         self.force_z_achieved = result.force_z
         self.allocation_saturated = result.saturated
 
-    # -- one sample -----------------------------------------------------------------------------
+    # -- the samples of a step ------------------------------------------------------------------
 
-    def _sample(self, t: float) -> None:
+    def _retune_if_changed(self) -> None:
         tuning = self._tuning_values()
         if tuning != self._speed_tuning:
             self.speed_loop.pid.retune(self._speed_settings())
             self._speed_tuning = tuning
-        if self.allocation_on:
-            self._allocate(t)
-            setpoint = self.speed_alloc_rpm
-            settings = (self.collective_alloc, self.cyclic1_alloc, self.cyclic2_alloc)
-        else:
-            setpoint = self.speed_setpoint_rpm
-            settings = (self.collective_cmd, self.cyclic1_cmd, self.cyclic2_cmd)
 
-        if self.speed_reset and not self._reset_was:
-            self.speed_loop.reset()
-        self._reset_was = self.speed_reset
-        if self.speed_reset:
-            command = self.speed_loop.sample(setpoint, self.hall_speed_rpm, manual=True,
-                                             knob_v=self.v_ref_min)
-        else:
-            command = self.speed_loop.sample(setpoint, self.hall_speed_rpm, self.speed_manual,
-                                             self.speed_knob_V)
-        self.v_ref, self.enable, self.direction = command.v_ref, command.enable, command.direction
-        self.speed_error_rpm = self.speed_loop.error_rpm
-        self.speed_reference_rpm = self.speed_loop.reference_rpm
-
-        pots = (self.V_pot_1, self.V_pot_2, self.V_pot_3)
+    def _check_sample_inputs(self, settings: tuple[float, float, float]) -> None:
+        """ModelError for a knob, setting or manual pitch command a sample cannot take; the
+        pitch loop's targets for ``settings`` [deg]."""
+        if not self.speed_reset:
+            check_knob(self.speed_knob_V)
+        self.pitch_loop.set_targets(settings)
         if self.pitch_manual:
-            rates = (self.manual_pulse_rate_1, self.manual_pulse_rate_2, self.manual_pulse_rate_3)
-            dirs = (self.manual_direction_1, self.manual_direction_2, self.manual_direction_3)
-            pitch = self.pitch_loop.sample(settings, pots, True, rates, dirs)
-        else:
-            pitch = self.pitch_loop.sample(settings, pots, False)
-        self.pulse_rate_1, self.pulse_rate_2, self.pulse_rate_3 = pitch.rates
-        self.direction_1, self.direction_2, self.direction_3 = pitch.directions
-        self.L_target_1, self.L_target_2, self.L_target_3 = pitch.targets
-        self.L_measured_1, self.L_measured_2, self.L_measured_3 = pitch.positions
-        self.pitch_in_position = pitch.in_position
+            check_manual(_manual_rates(self), _manual_directions(self))
+
+    def _run(self, t: float, dt: float, limit: int) -> None:
+        if samples.run_samples(t, dt, limit, self._work, self._integers, self._booleans):
+            self.__dict__.update(zip(samples.OUTPUT_NAMES, self._reals.tolist()
+                                     + self._integers.tolist() + self._booleans.tolist()))
 
     def step(self, t: float, dt: float) -> None:
-        self.require_finite_inputs()
-        tolerance = 1e-9 * self.sample_time
-        first = math.ceil((t - self._t0 - tolerance) / self.sample_time)
-        self._samples_done = max(self._samples_done, first)  # a master that skipped time
-        end = t + dt - tolerance
-        while (t_k := self._t0 + self._samples_done * self.sample_time) < end:
-            self._sample(t_k)
-            self._samples_done += 1
+        inputs = _inputs(self)
+        if not all(map(math.isfinite, inputs)):
+            self.require_finite_inputs()
+        self._retune_if_changed()
+        self._u[:] = inputs
+        if not self.allocation_on:
+            self._check_sample_inputs(inputs[samples.U_SETTINGS:samples.U_SETTINGS + 3])
+            self._run(t, dt, _ALL_SAMPLES)
+            return
+        # The allocation may change the setpoint and settings at any sample: one at a time.
+        while not math.isnan(t_k := samples.pending_sample(t, dt, self._clock)):
+            self._allocate(t_k)
+            self._u[samples.U_SETPOINT] = self.speed_alloc_rpm
+            self._check_sample_inputs(_allocated_settings(self))
+            self._run(t, dt, 1)
 
 
+_ALL_SAMPLES = 2 ** 62
 _speed_tunables = values_getter(CcppController._SPEED_TUNABLES)
+_inputs = values_getter(samples.INPUT_NAMES)
+_allocated_settings = values_getter(("collective_alloc", "cyclic1_alloc", "cyclic2_alloc"))
+_manual_rates = values_getter(tuple(f"manual_pulse_rate_{j}" for j in (1, 2, 3)))
+_manual_directions = values_getter(tuple(f"manual_direction_{j}" for j in (1, 2, 3)))

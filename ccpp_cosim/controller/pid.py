@@ -36,6 +36,10 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
+import numpy as np
+from numba import njit
+
+from ccpp_cosim import numba_cache  # noqa: F401  (kernel cache that survives FMU unpacking)
 from ccpp_cosim.model import ModelError
 
 
@@ -104,37 +108,126 @@ class PidSettings:
                              f"{[int(m) for m in AntiWindup]}") from None
 
 
+# The state and coefficients of one PID in float64 arrays, so that compiled loops (the controller's
+# and the vehicle's steps) advance it with :func:`pid_update` in place, as :class:`DiscretePid` does.
+S_INTEGRAL = 0      # I_k [u]
+S_DERIVATIVE = 1    # D_k [u]
+S_OUTPUT = 2        # u_k [u]
+S_UNSATURATED = 3   # v_k [u], the output before the limits
+S_PREVIOUS = 4      # the previous weighted derivative signal c r − y [y]
+S_HAS_PREVIOUS = 5  # 1 once there is a previous sample (0 after a reset)
+N_STATE = 6
+
+C_KP = 0            # [u/y]
+C_KI_H = 1          # Ki·h [u/y]
+C_B = 2             # setpoint weights [1]
+C_C = 3
+C_U_MIN = 4         # output limits [u]
+C_U_MAX = 5
+C_A_D = 6           # Tf/(Tf + h) [1]
+C_B_D = 7           # Kd/(Tf + h) [u/y]
+C_TRACK = 8         # 1 − exp(−h/Tt) [1]
+C_ANTI_WINDUP = 9   # AntiWindup code
+N_COEFFICIENTS = 10
+
+
+@njit(cache=True)
+def pid_reset(state: np.ndarray, integral: float) -> None:
+    """Forget the history; the integral set to ``integral`` [u]."""
+    state[S_DERIVATIVE] = 0.0
+    state[S_HAS_PREVIOUS] = 0.0
+    state[S_INTEGRAL] = integral
+
+
+@njit(cache=True)
+def pid_update(state: np.ndarray, coefficients: np.ndarray, setpoint: float, measurement: float,
+               manual: bool, manual_output: float) -> float:
+    """One sample in place on ``state``: the output u_k [u] for setpoint r_k and measurement y_k
+    (finite; the caller checks)."""
+    k = coefficients
+    u_min, u_max = k[C_U_MIN], k[C_U_MAX]
+    error = setpoint - measurement
+    proportional = k[C_KP] * (k[C_B] * setpoint - measurement)
+    weighted = k[C_C] * setpoint - measurement
+    if state[S_HAS_PREVIOUS] != 0.0:
+        state[S_DERIVATIVE] = (k[C_A_D] * state[S_DERIVATIVE]
+                               + k[C_B_D] * (weighted - state[S_PREVIOUS]))
+    state[S_PREVIOUS] = weighted
+    state[S_HAS_PREVIOUS] = 1.0
+    if manual:
+        output = min(max(manual_output, u_min), u_max)
+        state[S_OUTPUT] = output
+        state[S_UNSATURATED] = output
+        state[S_INTEGRAL] = output - proportional - state[S_DERIVATIVE]
+        return output
+    v = proportional + state[S_INTEGRAL] + state[S_DERIVATIVE]
+    u = min(max(v, u_min), u_max)
+    increment = k[C_KI_H] * error
+    scheme = k[C_ANTI_WINDUP]
+    if scheme == 1.0:        # AntiWindup.BACK_CALCULATION
+        state[S_INTEGRAL] += increment + k[C_TRACK] * (u - v)
+    elif scheme == 2.0:      # AntiWindup.CLAMPING
+        pushing_up = v > u_max and increment > 0
+        pushing_down = v < u_min and increment < 0
+        if not (pushing_up or pushing_down):
+            state[S_INTEGRAL] += increment
+    else:
+        state[S_INTEGRAL] += increment
+    state[S_UNSATURATED] = v
+    state[S_OUTPUT] = u
+    return u
+
+
 class DiscretePid:
     """One PID evaluated at its sample instants; call :meth:`update` once per sample.
 
-    State: integral I [u], filtered derivative D [u], previous weighted derivative signal.
+    State: integral I [u], filtered derivative D [u], previous weighted derivative signal, kept
+    in :attr:`state` (layout ``S_*``) with the coefficients in :attr:`coefficients` (``C_*``).
     """
 
     def __init__(self, settings: PidSettings) -> None:
+        self.state = np.zeros(N_STATE)
+        self.coefficients = np.zeros(N_COEFFICIENTS)
         self.retune(settings)
-        self.integral = 0.0
-        self.derivative = 0.0
-        self.output = 0.0
-        self.unsaturated = 0.0  # v_k, the output before the limits
-        self._previous: float | None = None
 
     def retune(self, settings: PidSettings) -> None:
         """New settings (gains, limits, ...) between samples; integral and filter state are kept."""
         settings.validate()
         self.settings = settings
         h, tf = settings.sample_time, settings.t_filter
-        self._a_d = tf / (tf + h)
-        self._b_d = settings.gains.kd / (tf + h)
-        self._track = 1.0 - math.exp(-h / settings.t_track)
+        k = self.coefficients
+        k[C_KP] = settings.gains.kp
+        k[C_KI_H] = settings.gains.ki * h
+        k[C_B], k[C_C] = settings.b, settings.c
+        k[C_U_MIN], k[C_U_MAX] = settings.u_min, settings.u_max
+        k[C_A_D] = tf / (tf + h)
+        k[C_B_D] = settings.gains.kd / (tf + h)
+        k[C_TRACK] = 1.0 - math.exp(-h / settings.t_track)
+        k[C_ANTI_WINDUP] = float(settings.anti_windup)
+
+    @property
+    def integral(self) -> float:
+        return float(self.state[S_INTEGRAL])
+
+    @property
+    def derivative(self) -> float:
+        return float(self.state[S_DERIVATIVE])
+
+    @property
+    def output(self) -> float:
+        return float(self.state[S_OUTPUT])
+
+    @property
+    def unsaturated(self) -> float:
+        """v_k, the output before the limits [u]."""
+        return float(self.state[S_UNSATURATED])
 
     def reset(self, integral: float = 0.0) -> None:
         """Forget the history: filtered derivative and previous sample cleared, the integral set
         to ``integral`` [u] (0: a plain restart, whose first output is P alone)."""
         if not math.isfinite(integral):
             raise ModelError(f"{self.settings.name}integral = {integral!r} is not finite")
-        self.derivative = 0.0
-        self._previous = None
-        self.integral = integral
+        pid_reset(self.state, float(integral))
 
     def update(self, setpoint: float, measurement: float, manual: bool = False,
                manual_output: float = 0.0) -> float:
@@ -144,29 +237,5 @@ class DiscretePid:
                              ("manual output", manual_output)):
             if not math.isfinite(value):
                 raise ModelError(f"{s.name}{label} = {value!r} is not finite")
-        error = setpoint - measurement
-        proportional = s.gains.kp * (s.b * setpoint - measurement)
-        weighted = s.c * setpoint - measurement
-        if self._previous is not None:
-            self.derivative = self._a_d * self.derivative + self._b_d * (weighted - self._previous)
-        self._previous = weighted
-        if manual:
-            self.output = min(max(manual_output, s.u_min), s.u_max)
-            self.unsaturated = self.output
-            self.integral = self.output - proportional - self.derivative
-            return self.output
-        v = proportional + self.integral + self.derivative
-        u = min(max(v, s.u_min), s.u_max)
-        increment = s.gains.ki * s.sample_time * error
-        if s.anti_windup == AntiWindup.BACK_CALCULATION:
-            self.integral += increment + self._track * (u - v)
-        elif s.anti_windup == AntiWindup.CLAMPING:
-            pushing_up = v > s.u_max and increment > 0
-            pushing_down = v < s.u_min and increment < 0
-            if not (pushing_up or pushing_down):
-                self.integral += increment
-        else:
-            self.integral += increment
-        self.unsaturated = v
-        self.output = u
-        return u
+        return pid_update(self.state, self.coefficients, float(setpoint), float(measurement),
+                          bool(manual), float(manual_output))

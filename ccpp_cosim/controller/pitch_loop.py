@@ -32,10 +32,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from ccpp_cosim import numba_cache  # noqa: F401  (kernel cache that survives FMU unpacking)
 from ccpp_cosim.linkage import kinematics
 from ccpp_cosim.linkage.actuator import PULSES_PER_INCH
-from ccpp_cosim.linkage.feedback import displacement_from_voltage
+from ccpp_cosim.linkage.feedback import INCH_PER_VOLT, NEUTRAL_IN
 from ccpp_cosim.linkage.settings import SETTING_LIMITS_DEG, SETTING_NAMES, clamp_settings
 from ccpp_cosim.model import ModelError
 
@@ -103,26 +105,111 @@ def target_displacements(collective_deg: float, cyclic1_deg: float,
     return kinematics.inverse(*clamp_settings(collective_deg, cyclic1_deg, cyclic2_deg))
 
 
+# Parameters, state and outputs of the loop in float64 arrays (compiled loops use them in place).
+P_DEADBAND = 0         # δ [in]
+P_HYSTERESIS = 1       # h [in]
+P_RATE_MAX = 2         # [pulse/s]
+P_RATE_MIN = 3         # [pulse/s]
+P_PROPORTIONAL = 4     # 1: proportional rate law
+P_GAIN = 5             # k_p [1/s]
+P_PULSES_PER_INCH = 6  # the drives' pulses per inch [pulse/in]
+P_INCH_PER_VOLT = 7    # pot gain [in/V] (eq. 15–17)
+P_NEUTRAL_IN = 8       # pot reading at neutral [in]
+N_PARAMETERS = 9
+
+O_RATES = 0            # rates [pulse/s], directions, positions [in], errors [in]: 3 each
+O_DIRECTIONS = 3
+O_POSITIONS = 6
+O_ERRORS = 9
+O_IN_POSITION = 12     # 1: all three stopped in the band
+N_OUTPUTS = 13
+
+
+@njit(cache=True)
+def _rate(parameters: np.ndarray, error_in: float) -> float:
+    p = parameters
+    if p[P_PROPORTIONAL] == 0.0:
+        return p[P_RATE_MAX]
+    return min(max(p[P_GAIN] * abs(error_in) * p[P_PULSES_PER_INCH], p[P_RATE_MIN]),
+               p[P_RATE_MAX])
+
+
+@njit(cache=True)
+def pitch_sample(parameters: np.ndarray, targets: np.ndarray, moving: np.ndarray,
+                 pots: np.ndarray, manual: bool, manual_rates: np.ndarray,
+                 manual_directions: np.ndarray, out: np.ndarray) -> None:
+    """One sample (inputs checked by the caller): ``moving`` (−1, 0, +1 per actuator) in place,
+    the command into ``out`` (layout ``O_*``)."""
+    p = parameters
+    deadband = p[P_DEADBAND]
+    settled = True
+    for j in range(N_ACTUATORS):
+        position = p[P_INCH_PER_VOLT] * pots[j] - p[P_NEUTRAL_IN]
+        error = targets[j] - position
+        out[O_POSITIONS + j] = position
+        out[O_ERRORS + j] = error
+        if manual:
+            moving[j] = 0.0
+            direction = manual_directions[j]
+            out[O_DIRECTIONS + j] = direction
+            out[O_RATES + j] = manual_rates[j] if direction != 0.0 else 0.0
+            continue
+        if moving[j] != 0.0 and moving[j] * error <= deadband:
+            moving[j] = 0.0
+        elif moving[j] == 0.0 and abs(error) > deadband + p[P_HYSTERESIS]:
+            moving[j] = 1.0 if error > 0 else -1.0
+        out[O_DIRECTIONS + j] = moving[j]
+        out[O_RATES + j] = _rate(p, error) if moving[j] != 0.0 else 0.0
+        settled = settled and moving[j] == 0.0 and abs(error) <= deadband
+    out[O_IN_POSITION] = 1.0 if (settled and not manual) else 0.0
+
+
+def check_manual(manual_rates: Sequence[float], manual_directions: Sequence[int]) -> None:
+    """ModelError naming the first manual pulse rate or direction that is not one."""
+    for j, (rate, direction) in enumerate(zip(manual_rates, manual_directions), start=1):
+        if not (math.isfinite(rate) and rate >= 0):
+            raise ModelError(f"manual_pulse_rate_{j} = {rate!r} pulse/s must be "
+                             "non-negative and finite")
+        if direction not in (-1, 0, 1):
+            raise ModelError(f"manual_direction_{j} = {direction!r} is not −1, 0 or +1")
+
+
 class PitchLoop:
-    """Three on-off (or proportional) actuator controllers; call :meth:`sample` once per sample."""
+    """Three on-off (or proportional) actuator controllers; call :meth:`sample` once per sample.
+
+    Parameters in :attr:`parameters` (layout ``P_*``), the band state in :attr:`moving_state`,
+    the target displacements [in] in :attr:`targets` and the last command in :attr:`out`
+    (``O_*``)."""
 
     def __init__(self, settings: PitchSettings) -> None:
         settings.validate()
         self.settings = settings
-        self.moving = [0, 0, 0]
+        self.parameters = np.array([
+            settings.deadband_in, settings.hysteresis_in, settings.rate_max, settings.rate_min,
+            1.0 if settings.proportional else 0.0, settings.gain, float(PULSES_PER_INCH),
+            INCH_PER_VOLT, NEUTRAL_IN])
+        self.moving_state = np.zeros(N_ACTUATORS)
+        self.targets = np.zeros(N_ACTUATORS)
+        self.out = np.zeros(N_OUTPUTS)
         self.command: PitchCommand | None = None
         self._targets_key: tuple[float, ...] | None = None
-        self._targets: tuple[float, ...] = ()
+
+    @property
+    def moving(self) -> list[int]:
+        """Per actuator: +1, −1 moving, 0 stopped."""
+        return [int(m) for m in self.moving_state]
 
     def reset(self) -> None:
         """Stop every actuator (the band logic restarts from rest)."""
-        self.moving = [0, 0, 0]
+        self.moving_state[:] = 0.0
 
-    def _rate(self, error_in: float) -> float:
-        s = self.settings
-        if not s.proportional:
-            return s.rate_max
-        return min(max(s.gain * abs(error_in) * PULSES_PER_INCH, s.rate_min), s.rate_max)
+    def set_targets(self, settings_deg: Sequence[float]) -> None:
+        """The target displacements for commanded (collective, cyclic1, cyclic2) [deg]; the
+        inverse kinematics only runs on a new command. Settings outside the ranges raise."""
+        settings_key = tuple(settings_deg)
+        if settings_key != self._targets_key:
+            self.targets[:] = target_displacements(*settings_key)
+            self._targets_key = settings_key
 
     def sample(self, settings_deg: Sequence[float], pot_voltages: Sequence[float],
                manual: bool = False, manual_rates: Sequence[float] = (0.0, 0.0, 0.0),
@@ -131,46 +218,19 @@ class PitchLoop:
         for j, volts in enumerate(pot_voltages, start=1):
             if not math.isfinite(volts):
                 raise ModelError(f"V_pot_{j} = {volts!r} V is not finite")
-        settings_key = tuple(settings_deg)
-        if settings_key != self._targets_key:      # the inverse kinematics only on a new command
-            self._targets = tuple(float(t) for t in target_displacements(*settings_key))
-            self._targets_key = settings_key
-        targets = self._targets
-        positions = [float(displacement_from_voltage(v)) for v in pot_voltages]
-        errors = [float(t - p) for t, p in zip(targets, positions)]
+        self.set_targets(settings_deg)
         if manual:
-            rates, directions = self._manual(manual_rates, manual_directions)
-        else:
-            rates, directions = self._automatic(errors)
-        in_position = not manual and all(m == 0 for m in self.moving) and all(
-            abs(e) <= self.settings.deadband_in for e in errors)
-        self.command = PitchCommand(tuple(rates), tuple(directions),  # type: ignore[arg-type]
-                                    targets, tuple(positions),  # type: ignore[arg-type]
-                                    tuple(errors), in_position)  # type: ignore[arg-type]
+            check_manual(manual_rates, manual_directions)
+        pitch_sample(self.parameters, self.targets, self.moving_state,
+                     np.array(pot_voltages, dtype=float), bool(manual),
+                     np.array(manual_rates, dtype=float),
+                     np.array(manual_directions, dtype=float), self.out)
+        values = self.out.tolist()
+        self.command = PitchCommand(
+            tuple(values[O_RATES:O_RATES + 3]),  # type: ignore[arg-type]
+            tuple(int(d) for d in values[O_DIRECTIONS:O_DIRECTIONS + 3]),  # type: ignore[arg-type]
+            tuple(self.targets.tolist()),  # type: ignore[arg-type]
+            tuple(values[O_POSITIONS:O_POSITIONS + 3]),  # type: ignore[arg-type]
+            tuple(values[O_ERRORS:O_ERRORS + 3]),  # type: ignore[arg-type]
+            bool(values[O_IN_POSITION]))
         return self.command
-
-    def _automatic(self, errors: list[float]) -> tuple[list[float], list[int]]:
-        s = self.settings
-        rates, directions = [], []
-        for j, error in enumerate(errors):
-            if self.moving[j] != 0 and self.moving[j] * error <= s.deadband_in:
-                self.moving[j] = 0
-            elif self.moving[j] == 0 and abs(error) > s.deadband_in + s.hysteresis_in:
-                self.moving[j] = 1 if error > 0 else -1
-            directions.append(self.moving[j])
-            rates.append(self._rate(error) if self.moving[j] else 0.0)
-        return rates, directions
-
-    def _manual(self, manual_rates: Sequence[float],
-                manual_directions: Sequence[int]) -> tuple[list[float], list[int]]:
-        self.moving = [0, 0, 0]
-        rates, directions = [], []
-        for j, (rate, direction) in enumerate(zip(manual_rates, manual_directions), start=1):
-            if not (math.isfinite(rate) and rate >= 0):
-                raise ModelError(f"manual_pulse_rate_{j} = {rate!r} pulse/s must be "
-                                 "non-negative and finite")
-            if direction not in (-1, 0, 1):
-                raise ModelError(f"manual_direction_{j} = {direction!r} is not −1, 0 or +1")
-            directions.append(int(direction))
-            rates.append(float(rate) if direction else 0.0)
-        return rates, directions
