@@ -47,6 +47,7 @@ def _fmpy_default_logger():
 # once (compiled kernels, built FMUs and SSPs, tabulated allocation maps) and pytest's own tmp_path
 # root (it prunes that itself). Anything else left there after the session is a leak.
 KEPT_IN_TEMP = ("ccpp-cosim-numba-cache", "ccpp-cosim-hypothesis", "ccpp_cosim-fmus",
+                "ccpp_cosim-stepper",
                 "ccpp_cosim-ssp", "ccpp_cosim-allocation", f"pytest-of-{getpass.getuser()}")
 
 

@@ -48,6 +48,20 @@ class VarInfo:
     items: dict[str, int] | None = None
 
 
+@dataclass(frozen=True)
+class ExchangeTables:
+    """What a native batch (:mod:`ccpp_cosim.master.native_step`) needs to exchange with an FMU
+    as :meth:`FmuComponent.write_inputs`, ``do_step`` and ``read_outputs`` do, sharing their
+    buffers: per type of ``BUS_TYPES[:3]``, the inputs as (value references, bus slots, values
+    last set) and the outputs as (value references, address of their first bus slot)."""
+
+    instance: Any
+    functions: dict[str, Any]
+    inputs: dict[str, tuple[Any, np.ndarray, np.ndarray]]
+    outputs: dict[str, tuple[Any, int]]
+    inputs_sent: Any  # ctypes.c_int32: 0 until the inputs were set (the next write sets them all)
+
+
 @dataclass
 class Binding:
     """Bus slots of a component's inputs and outputs, per type."""
@@ -360,6 +374,7 @@ class FmuComponent(Component):
         finally:
             forget_fmu_resources()
         self._instantiated = True
+        self._inputs_sent = ctypes.c_int32(0)
         self._raw = self.fmu._functions
         self._component = self.fmu.component
         self._time = 0.0
@@ -396,7 +411,7 @@ class FmuComponent(Component):
         self._call("setupExperiment", start_time, self.fmu.setupExperiment, None, start_time, stop_time)
 
     def set_values(self, values: dict[str, Any]) -> None:
-        self._inputs_sent = False      # an input set here is not what write_inputs last set
+        self._inputs_sent.value = 0      # an input set here is not what write_inputs last set
         for name, value in values.items():
             var = self.variables.get(name)
             if var is None:
@@ -422,7 +437,7 @@ class FmuComponent(Component):
         super().bind(binding, buses)
         raw = self._raw
         self._setters, self._getters = [], []
-        self._inputs_sent = False
+        self._inputs_sent.value = 0
         self._strings_in = self._strings_out = None
         if binding.input_vars["String"]:
             self._strings_in = self._string_batch(binding.input_vars["String"],
@@ -480,39 +495,64 @@ class FmuComponent(Component):
         batch changes nothing but saves a call (the drive's enable and direction, say, are
         constant for most of a run)."""
         component = self._component
+        sent = self._inputs_sent.value
         for kind, function, vrs, n, values, pointer, slots, bus in self._setters:
             new = bus.take(slots)
-            if self._inputs_sent and new.tobytes() == values.tobytes():
+            if sent and new.tobytes() == values.tobytes():
                 continue
             values[:] = new
             status = function(component, vrs, n, pointer)
             if status > 1:
-                raise self._failure(time, f"fmi2Set{kind}", status)
+                raise self.set_failure(time, kind, status)
         if self._strings_in is not None:
-            if not self._inputs_sent:
+            if not sent:
                 self._strings_in[4] = None
             self._write_strings(buses["String"], time)
-        self._inputs_sent = True
+        self._inputs_sent.value = 1
 
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         component = self._component
         for kind, function, vrs, n, pointer in self._getters:
             status = function(component, vrs, n, pointer)
             if status > 1:
-                raise self._failure(time, f"fmi2Get{kind}", status)
+                raise self.get_failure(time, kind, status)
         if self._strings_out is not None:
             self._read_strings(buses["String"], time)
 
+    @property
+    def batchable(self) -> bool:
+        """Whether a native batch can do this FMU's exchange (it has no String inputs or
+        outputs, which go through Python's str)."""
+        return self._strings_in is None and self._strings_out is None
+
+    def exchange_tables(self) -> ExchangeTables:
+        """The buffers and functions :meth:`write_inputs`, ``do_step`` and ``read_outputs``
+        use, for a native batch doing the same (after :meth:`bind`)."""
+        inputs = {kind: (vrs, slots, values)
+                  for kind, _, vrs, _, values, _, slots, _ in self._setters}
+        outputs = {kind: (vrs, ctypes.cast(pointer, ctypes.c_void_p).value)
+                   for kind, _, vrs, _, pointer in self._getters}
+        return ExchangeTables(self._component, self._raw, inputs, outputs, self._inputs_sent)
+
+    def set_failure(self, time: float, kind: str, status: int) -> SimulationError:
+        return self._failure(time, f"fmi2Set{kind}", status)
+
+    def get_failure(self, time: float, kind: str, status: int) -> SimulationError:
+        return self._failure(time, f"fmi2Get{kind}", status)
+
     def do_step(self, time: float, step: float) -> SimulationTerminated | None:
         status = self._raw["fmi2DoStep"](self._component, time, step, 1)
-        if status > 1:
-            if status == 2 and self._asks_to_terminate():
-                self._record_status(status)
-                return SimulationTerminated(self.name, time, self._log_tail(plain=True) or
-                                            "the FMU asked to end the run",
-                                            end_time=self._last_successful_time(time + step))
-            raise self._failure(time, "doStep", status)
-        return None
+        return self.step_outcome(time, step, status) if status > 1 else None
+
+    def step_outcome(self, time: float, step: float, status: int) -> SimulationTerminated:
+        """After a doStep worse than Warning: the FMU's request to end the run (Discard with
+        fmi2Terminated), else the fault raised."""
+        if status == 2 and self._asks_to_terminate():
+            self._record_status(status)
+            return SimulationTerminated(self.name, time, self._log_tail(plain=True) or
+                                        "the FMU asked to end the run",
+                                        end_time=self._last_successful_time(time + step))
+        raise self._failure(time, "doStep", status)
 
     def _asks_to_terminate(self) -> bool:
         """fmi2GetBooleanStatus(fmi2Terminated) after a Discard (FMI 2.0, 4.2.3), unless the

@@ -26,10 +26,12 @@ import numpy as np
 from tqdm import tqdm
 
 from ccpp_cosim.master import interrupts
-from ccpp_cosim.master.components import BUS_TYPES, NUMPY_TYPES, Binding, Component, VarInfo
+from ccpp_cosim.master.components import (BUS_TYPES, NUMPY_TYPES, Binding, Component,
+                                          FmuComponent, VarInfo)
 from ccpp_cosim.master.errors import (ConnectionCheckError, MasterError, ResultsError,
                                       SimulationError, SimulationInterrupted, SimulationTerminated)
 from ccpp_cosim.master.graph import check_connections, conversions, gauss_seidel_order
+from ccpp_cosim.master.native_step import NativeBatch, load_stepper
 from ccpp_cosim.master.records import run_record
 from ccpp_cosim.master.resolve import Mode, make_component
 from ccpp_cosim.master.results import ResultWriter
@@ -295,6 +297,7 @@ class Simulation:
         self._plain = [(c.write_inputs, c.do_step, c.read_outputs, rate_h,
                         c.name if converts else None)
                        for c, _, rate_h, converts in self._stepping]
+        self._plan = self._native_plan()
         self._events = list(system.events)
         self.ended: SimulationTerminated | None = None
         for spec in system.components:
@@ -314,6 +317,49 @@ class Simulation:
             component.read_outputs(self.buses, system.start_time)
         self._check_finite(system.start_time)
 
+    def _native_plan(self) -> list[Callable[[float, float], SimulationTerminated | None]] | None:
+        """The common step (one rate, full length) as native batches of consecutive FMUs
+        (:mod:`ccpp_cosim.master.native_step`) between Python steps of the other components,
+        in stepping order; None where no FMU can be batched (or Jacobi mixes in others)."""
+        if not self._single_rate:
+            return None
+        batchable = [isinstance(c, FmuComponent) and c.batchable for c, _, _, _ in self._stepping]
+        jacobi = self.algorithm == "jacobi"
+        if not any(batchable) or (jacobi and not all(batchable)):
+            return None
+        step = load_stepper()
+        if step is None:
+            return None
+        plan: list[Callable[[float, float], SimulationTerminated | None]] = []
+        members: list[tuple[FmuComponent, float, Any]] = []
+        for (component, _, dt, converts), native in zip(self._stepping, batchable):
+            if native:
+                assert isinstance(component, FmuComponent)
+                members.append((component, dt, self._converters.get(component.name)))
+                continue
+            if members:
+                plan.append(NativeBatch(step, members, self.buses, jacobi).run)
+                members = []
+            plan.append(self._python_step(component, dt, converts))
+        if members:
+            plan.append(NativeBatch(step, members, self.buses, jacobi).run)
+        return plan
+
+    def _python_step(self, component: Component, dt: float, converts: bool
+                     ) -> Callable[[float, float], SimulationTerminated | None]:
+        write, do_step, read, buses = (component.write_inputs, component.do_step,
+                                       component.read_outputs, self.buses)
+        name = component.name if converts else None
+
+        def run(time: float, after: float) -> SimulationTerminated | None:
+            if name is not None:
+                self._convert_inputs(name)
+            write(buses, time)
+            ended = do_step(time, dt)
+            read(buses, after)
+            return ended
+        return run
+
     def advance(self, k: int, n_steps: int | None = None) -> float:
         """Take base step ``k`` (from t0 + k·h) and return the time reached; components with a
         rate step when k is a multiple of it (their last step is cut at ``n_steps``, and the
@@ -330,7 +376,12 @@ class Simulation:
         buses = self.buses
         cut = self._cut if n_steps == self._n_steps else None
         near_end = k + self._longest_rate >= n_steps
-        if self.algorithm == "jacobi":
+        if self._plan is not None and not near_end:  # the common step, FMUs batched natively
+            after = time + h
+            for run in self._plan:
+                if (ended := run(time, after)) is not None:
+                    self._note_end(ended)
+        elif self.algorithm == "jacobi":
             active = [(component, self._length(k, rate, n_steps, time, cut) if near_end
                        else rate_h, converts)
                       for component, rate, rate_h, converts in self._stepping if k % rate == 0]

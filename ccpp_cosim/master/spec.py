@@ -147,16 +147,23 @@ _SYSTEM_KEYS = {"name", "description", "step", "stop_time", "start_time", "algor
 _TOP_KEYS = {"system", "components", "connections", "events", "outputs", "plots", "hil"}
 
 
+def known_table(raw: Any, item: str, known: set[str] | frozenset[str], path: Path | None,
+                error: type[SystemFileError] = SystemFileError) -> dict[str, Any]:
+    """``raw`` if it is a table of known keys, else ``error`` naming the first unknown key."""
+    if not isinstance(raw, dict):
+        raise error(path, item, "must be a table")
+    unknown = set(raw) - known
+    if unknown:
+        raise error(path, f"{item}.{sorted(unknown)[0]}",
+                    f"unknown key (known: {', '.join(sorted(known))})")
+    return raw
+
+
 def _component(name: str, raw: Any, path: Path | None) -> ComponentSpec:
     item = f"components.{name}"
     if not name.isidentifier():
         raise SystemFileError(path, item, "component names must be identifiers")
-    if not isinstance(raw, dict):
-        raise SystemFileError(path, item, "must be a table")
-    unknown = set(raw) - _COMPONENT_KEYS
-    if unknown:
-        raise SystemFileError(path, f"{item}.{sorted(unknown)[0]}",
-                              f"unknown key (known: {', '.join(sorted(_COMPONENT_KEYS))})")
+    known_table(raw, item, _COMPONENT_KEYS, path)
     fmu, model = raw.get("fmu"), raw.get("model")
     if fmu is None and model is None:
         raise SystemFileError(path, item, "needs 'fmu' or 'model'")

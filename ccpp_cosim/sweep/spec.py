@@ -43,7 +43,8 @@ import numpy as np
 
 from ccpp_cosim.build import PACKAGE_DIR
 from ccpp_cosim.master.errors import SystemFileError
-from ccpp_cosim.master.spec import Scalar, SystemSpec, apply_values, event_index, load_system
+from ccpp_cosim.master.spec import (Scalar, SystemSpec, apply_values, event_index, known_table,
+                                    load_system)
 from ccpp_cosim.sweep.figures import FIGURE_KINDS, Figure, parse_figure
 
 Method = Literal["grid", "random", "lhs"]
@@ -428,13 +429,7 @@ def parse_sweep(data: dict[str, Any], path: Path | None = None,
 
 def _known_table(raw: Any, item: str, known: set[str], path: Path | None) -> dict[str, Any]:
     """``raw`` if it is a table of known keys, else SweepFileError naming the first unknown."""
-    if not isinstance(raw, dict):
-        raise SweepFileError(path, item, "must be a table")
-    unknown = set(raw) - known
-    if unknown:
-        raise SweepFileError(path, f"{item}.{sorted(unknown)[0]}",
-                             f"unknown key (known: {', '.join(sorted(known))})")
-    return raw
+    return known_table(raw, item, known, path, SweepFileError)
 
 
 def _plots(raw: Any, axes: tuple[Axis, ...], figures: list[Figure], path: Path | None
