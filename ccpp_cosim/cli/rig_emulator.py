@@ -21,6 +21,7 @@ import time
 from ccpp_cosim.hw.emulator import FaultPlan, PtyChannel, RigEmulator, TcpChannel
 
 NAME = "rig-emulator"
+PLANT_LAG_NOTE = 0.05    # s: a plant this far behind the wall clock is not keeping real time
 HELP = "serve the rig protocol on a pty or a 127.0.0.1 TCP port, driven by the plant models"
 
 _FAULT_HELP = {
@@ -110,8 +111,15 @@ def run(args: argparse.Namespace) -> int:
                          for k, v in vars(emulator.rig_counters()).items())
     print(f"rig emulator stopped: state {snap.state.name}, outputs "
           f"{'safe' if snap.outputs_safe else 'LIVE'}, injected {dict(emulator.injected)}; "
-          f"counters: {counters}", file=sys.stderr)
+          f"counters: {counters}" + (_lag_text(emulator.max_lag) if args.clock == "realtime"
+                                     else ""), file=sys.stderr)
     return 0
+
+
+def _lag_text(lag: float) -> str:
+    """The plant's worst lag behind the wall clock, for the stop line [s]."""
+    return (f"; plant behind the wall clock by up to {1e3 * lag:.1f} ms"
+            + (" (the host could not step it in real time)" if lag > PLANT_LAG_NOTE else ""))
 
 
 def _interrupt(signum: int, frame: object) -> None:
@@ -143,6 +151,7 @@ def _serve_firmware(args: argparse.Namespace, plant) -> int:
     finally:
         rig.stop()
     print(f"rig firmware stopped after {rig.plant_time:.3f} s of plant time"
+          + (_lag_text(rig.max_lag) if args.clock == "realtime" else "")
           + (f": {rig.error}" if rig.error else ""), file=sys.stderr)
     return 1 if rig.error else 0
 

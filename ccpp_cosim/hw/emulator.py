@@ -17,6 +17,12 @@ HELLO and the watchdog are acted on between slices. It applies the limits table
 (:mod:`ccpp_cosim.hw.limits`) and the firmware's stall interlock (Hall edges counted from the
 plant's speed).
 
+In real time a plant that cannot keep up with the wall clock (a loaded host) must not look like
+a stalled motor: the rig's clock then runs at most :data:`PLANT_SLICE` ahead of the plant's time,
+so the stall interlock judges Hall edges and time alike, and the rig's time falls behind the
+wall clock (the host sees it in the telemetry; :attr:`RigEmulator.max_lag` records it). The
+watchdog stays on the wall clock.
+
 Faults are injected on the frames the rig sends (:class:`FaultPlan`); what was injected is counted
 in :attr:`RigEmulator.injected` so a test can compare it with what the host detected.
 """
@@ -238,17 +244,18 @@ class RigEmulator:
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._boot = time.perf_counter()
         self.state = RigState.IDLE
         self.fault_flags = 0
         self.command = PlantCommand()
         plant.reset()                      # boot: a first step compiles the plant's kernels,
         plant.advance(self.command, 1e-3)  # which must not happen while a host waits
         self.reading: PlantReading = plant.reset()
+        self._boot = time.perf_counter()   # the rig's clock starts once its plant is ready
         self.plant_time = 0.0
         self.last_step: int | None = None
         self._advance: _Advance | None = None
         self._plant_step = plant_step(plant)
+        self.max_lag = 0.0           # s, the most the real-time plant fell behind the wall clock
         self._slice_steps = max(1, math.floor(PLANT_SLICE / self._plant_step))
         self._deferred: list[Frame] = []
         self._last_rx = self._boot
@@ -375,6 +382,7 @@ class RigEmulator:
             else:                          # whole plant steps up to the wall clock
                 job = None
                 behind = time.perf_counter() - self._boot - self.plant_time
+                self.max_lag = max(self.max_lag, behind)
                 dt = min(math.floor(behind / self._plant_step), self._slice_steps) \
                     * self._plant_step
                 if dt <= 0.0:
@@ -396,6 +404,10 @@ class RigEmulator:
                     for frame in deferred:
                         self._dispatch(frame)
         return True
+
+    def lag(self) -> float:
+        """How far the real-time plant is behind the wall clock now [s] (0 in lockstep)."""
+        return 0.0 if self.lockstep else time.perf_counter() - self._boot - self.plant_time
 
     def _count_hall_edges(self, hall_speed_rpm: float, dt: float) -> None:
         before = int(self._hall_edges)
@@ -425,7 +437,9 @@ class RigEmulator:
     # ------------------------------------------------------------ rig behaviour
 
     def _rig_time(self) -> float:
-        return self.plant_time if self.lockstep else time.perf_counter() - self._boot
+        if self.lockstep:
+            return self.plant_time
+        return min(time.perf_counter() - self._boot, self.plant_time + PLANT_SLICE)
 
     def _make_safe(self, reason: str) -> None:
         if not self.command.is_safe or not self.safe_events:

@@ -6,7 +6,10 @@ The process prints ``pty PATH`` first, then asks for the plant one slice at a ti
 (``step DT_US ENABLE DIRECTION V_REF_MV N1 N2 N3 D1 D2 D3`` with the step pulses counted on its
 pins, or ``reset``) and reads the sensors back on its stdin (``reading HALL_RPM V1 V2 V3``).
 :class:`FirmwareRig` answers those lines from a thread: in lockstep the plant advances by each
-COMMAND's dt (as the emulator's lockstep), in real time with the wall clock.
+COMMAND's dt (as the emulator's lockstep), in real time with the wall clock. A plant that cannot
+keep real time (a loaded host) slows the stub's clock with it rather than starving the sketch of
+Hall edges (``firmware/host/host_rig.cpp``); :attr:`FirmwareRig.max_lag` is how far it fell
+behind the wall clock.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import shutil
 import subprocess
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 from ccpp_cosim.hw.plant import PlantCommand, RigPlant, plant_step
@@ -71,6 +75,8 @@ class FirmwareRig:
         self.device = ""
         self.plant_time = 0.0           # s of plant time stepped since the last reset
         self.slices = 0
+        self.max_lag = 0.0              # s, the most the real-time plant fell behind the wall clock
+        self._started = 0.0
         self._process: subprocess.Popen | None = None
         self._thread: threading.Thread | None = None
         self.error: str | None = None
@@ -85,6 +91,7 @@ class FirmwareRig:
             self.stop()
             raise FirmwareBuildError(f"host firmware did not report its pty: {first}")
         self.device = first[1]
+        self._started = time.perf_counter()     # the stub's boot, to well within a millisecond
         self._thread = threading.Thread(target=self._serve_plant, name="firmware-plant",
                                         daemon=True)
         self._thread.start()
@@ -109,6 +116,7 @@ class FirmwareRig:
                     reading = self.plant.advance(command, dt)
                     self.plant_time += dt
                     self.slices += 1
+                    self.max_lag = max(self.max_lag, self.lag())
                 else:
                     self.error = f"unexpected line from the firmware: {line!r}"
                     break
@@ -118,6 +126,12 @@ class FirmwareRig:
         except (BrokenPipeError, ValueError, OSError) as error:
             if process.poll() is None:
                 self.error = f"plant link to the firmware failed: {error}"
+
+    def lag(self) -> float:
+        """How far the real-time plant is behind the wall clock now [s] (0 in lockstep)."""
+        if self.lockstep or not self._started:
+            return 0.0
+        return time.perf_counter() - self._started - self.plant_time
 
     def stop(self) -> None:
         process, self._process = self._process, None

@@ -16,7 +16,10 @@
 // Clock: "--lockstep" (the emulator's lockstep): the clock is the plant's time, advanced by the
 // dt of each COMMAND of a new step and back to 0 at each HELLO; the watchdog runs on the wall
 // clock. "--realtime": the clock is the wall clock, the plant stepped with it in slices of at
-// least 1 ms.
+// least 1 ms. A plant that cannot keep up (a loaded host) must not look like a stalled motor:
+// the clock then runs at most HOST_SLICE_US ahead of the plant (so the sketch's interlocks judge
+// Hall edges and time alike), and the rig's time falls behind the wall clock, which the host
+// sees in the telemetry's time_us; the watchdog stays on the wall clock.
 #include "Arduino.h"
 #include "rig_limits.h"
 
@@ -61,7 +64,7 @@ double hall_rpm = 0.0, v_pot[3] = {0.0, 0.0, 0.0};
 double hall_next_us = -1.0;                  // clock time of the next Hall edge (< 0: none)
 
 // the clock
-uint64_t boot_ns = 0, clock_us = 0, wall_mark_us = 0, plant_mark_us = 0;
+uint64_t boot_ns = 0, clock_us = 0, plant_mark_us = 0;
 bool in_slice = false;
 
 uint64_t wall_us(void)
@@ -75,8 +78,10 @@ uint64_t sync_clock(void)
 {
     if (!in_slice && !lockstep) {
         uint64_t w = wall_us();
-        clock_us += w - wall_mark_us;
-        wall_mark_us = w;
+        uint64_t ahead = plant_mark_us + HOST_SLICE_US;   // the plant's time plus one slice
+        uint64_t c = w < ahead ? w : ahead;
+        if (c > clock_us)
+            clock_us = c;
     }
     return clock_us;
 }
@@ -309,16 +314,17 @@ int main(int argc, char **argv)
     for (;;) {
         loop();
         if (!lockstep) {
-            uint64_t now = sync_clock();
-            if (now - plant_mark_us >= plant_slice_us) {
-                // whole plant steps up to the clock (a system plant rounds any other step);
-                // a plant slower than real time falls behind
-                uint64_t parts = (now - plant_mark_us) / plant_slice_us;
+            uint64_t now = sync_clock(), wall = wall_us();
+            if (wall - plant_mark_us >= plant_slice_us) {
+                // whole plant steps up to the wall clock (a system plant rounds any other step);
+                // a plant slower than real time falls behind, and the clock with it
+                uint64_t parts = (wall - plant_mark_us) / plant_slice_us;
                 uint64_t most = HOST_SLICE_US / plant_slice_us ? HOST_SLICE_US / plant_slice_us : 1;
                 uint64_t dt = (parts < most ? parts : most) * plant_slice_us;
                 run_slice(plant_mark_us, (uint32_t)dt);
                 plant_mark_us += dt;
-                clock_us = now;                  // the wall clock runs on while the plant computes
+                clock_us = now;                  // the slice ran the clock over plant time
+                sync_clock();
             }
         }
         idle();
