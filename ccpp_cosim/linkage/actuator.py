@@ -12,6 +12,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from numba import njit
+
+from ccpp_cosim import numba_cache  # noqa: F401  (kernel cache that survives FMU unpacking)
+
 PULSES_PER_INCH = 3200
 #: eq. 14: displacement of one pulse, 3.125·10⁻⁴ in.
 INCH_PER_PULSE = 1.0 / PULSES_PER_INCH
@@ -23,6 +27,48 @@ def pulses_from_inches(displacement_in: float) -> int:
 
 
 _PULSE_TOLERANCE = 1e-9  # [pulse]
+
+
+# The moves on (position [pulse], fraction of a pulse carried [pulse]) as compiled functions,
+# shared by StepperActuator and the linkage's compiled step; each returns the new position and
+# fraction and whether a travel limit stopped the move. Positions are whole numbers in float64.
+
+@njit(cache=True)
+def advance(position: float, fraction: float, pulses: float, direction: float,
+            min_position: float, max_position: float) -> tuple[float, float, bool]:
+    """Move by ``pulses`` (≥ 0, may be fractional) in ``direction``."""
+    fraction += pulses
+    # A pulse due within rounding of the step time counts now: hosts that compute the step
+    # as t_k - t_(k-1) or as a fixed dt differ in the last bit, and must get the same pulses.
+    whole = float(math.floor(fraction + _PULSE_TOLERANCE))
+    fraction = max(fraction - whole, 0.0)
+    target = position + direction * whole
+    clamped = min(max(target, min_position), max_position)
+    if clamped != target:
+        fraction = 0.0
+    return clamped, fraction, clamped != target
+
+
+@njit(cache=True)
+def drive(position: float, fraction: float, rate: float, direction: float, dt: float,
+          min_position: float, max_position: float) -> tuple[float, float, bool]:
+    """Manual mode: pulses at ``rate`` [pulse/s] in ``direction`` (+1, −1, 0) for ``dt`` [s]."""
+    if direction == 0 or rate == 0.0:
+        return position, 0.0, False
+    return advance(position, fraction, rate * dt, direction, min_position, max_position)
+
+
+@njit(cache=True)
+def seek(position: float, fraction: float, target: float, max_rate: float, dt: float,
+         min_position: float, max_position: float) -> tuple[float, float, bool]:
+    """Auto mode: on-off move towards ``target`` [pulse] at ``max_rate`` for ``dt`` [s]."""
+    target = min(max(target, min_position), max_position)
+    remaining = target - position
+    if remaining == 0:
+        return position, 0.0, False
+    direction = 1.0 if remaining > 0 else -1.0
+    pulses = min(max_rate * dt + fraction, abs(remaining))
+    return advance(position, 0.0, pulses, direction, min_position, max_position)
 
 
 @dataclass
@@ -39,19 +85,10 @@ class StepperActuator:
     def displacement_in(self) -> float:
         return self.position * INCH_PER_PULSE
 
-    def _advance(self, pulses: float, direction: int) -> bool:
-        """Move by ``pulses`` (≥ 0, may be fractional) in ``direction``; True if a limit stopped it."""
-        self._fraction += pulses
-        # A pulse due within rounding of the step time counts now: hosts that compute the step
-        # as t_k - t_(k-1) or as a fixed dt differ in the last bit, and must get the same pulses.
-        whole = math.floor(self._fraction + _PULSE_TOLERANCE)
-        self._fraction = max(self._fraction - whole, 0.0)
-        target = self.position + direction * whole
-        clamped = min(max(target, self.min_position), self.max_position)
-        if clamped != target:
-            self._fraction = 0.0
-        self.position = clamped
-        return clamped != target
+    def _store(self, moved: tuple[float, float, bool]) -> bool:
+        position, self._fraction, stopped = moved
+        self.position = int(position)
+        return stopped
 
     def hold_at(self, position: int) -> None:
         """Put the screw back at ``position`` [pulse] (a move the linkage refused); no fraction left."""
@@ -61,20 +98,13 @@ class StepperActuator:
     def drive(self, rate: float, direction: int, dt: float) -> bool:
         """Manual mode: pulses at ``rate`` [pulse/s] (already ≤ max_rate) in ``direction``
         (+1 extend, −1 retract, 0 hold) for ``dt`` [s]. Returns True if a travel limit stopped it."""
-        if direction == 0 or rate == 0.0:
-            self._fraction = 0.0
-            return False
-        return self._advance(rate * dt, direction)
+        return self._store(drive(float(self.position), self._fraction, float(rate),
+                                 float(direction), float(dt), float(self.min_position),
+                                 float(self.max_position)))
 
     def seek(self, target: int, dt: float) -> bool:
         """Auto mode: on-off move towards ``target`` [pulse] at max_rate for ``dt`` [s], stopping on
         it. Returns True if a travel limit stopped it."""
-        target = min(max(target, self.min_position), self.max_position)
-        remaining = target - self.position
-        if remaining == 0:
-            self._fraction = 0.0
-            return False
-        direction = 1 if remaining > 0 else -1
-        pulses = min(self.max_rate * dt + self._fraction, abs(remaining))
-        self._fraction = 0.0
-        return self._advance(pulses, direction)
+        return self._store(seek(float(self.position), self._fraction, float(target),
+                                float(self.max_rate), float(dt), float(self.min_position),
+                                float(self.max_position)))

@@ -17,6 +17,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
+
+from ccpp_cosim import numba_cache  # noqa: F401  (kernel cache that survives FMU unpacking)
 
 INCH_PER_VOLT = 0.2359
 DAQ_BITS = 16
@@ -26,16 +29,19 @@ NEUTRAL_V = 5.0
 NEUTRAL_IN = NEUTRAL_V * INCH_PER_VOLT
 
 
+@njit(cache=True)
 def pot_voltage(displacement_in: float, neutral_in: float = NEUTRAL_IN) -> float:
     """Eq. 15–17: displacement from neutral [in] → potentiometer voltage [V] (not quantised)."""
     return (displacement_in + neutral_in) / INCH_PER_VOLT
 
 
+@njit(cache=True)
 def displacement_from_voltage(voltage: float, neutral_in: float = NEUTRAL_IN) -> float:
     """Eq. 15–17 inverted: potentiometer voltage [V] → displacement from neutral [in]."""
     return INCH_PER_VOLT * voltage - neutral_in
 
 
+@njit(cache=True)
 def daq_step(bits: int = DAQ_BITS, range_v: float = DAQ_RANGE_V) -> float:
     """Eq. 18: one DAQ count [V]."""
     return range_v / 2 ** bits
@@ -45,8 +51,17 @@ def quantise(voltage: float, bits: int = DAQ_BITS, range_v: float = DAQ_RANGE_V)
     """The DAQ's reading [V] of ``voltage`` [V]: nearest code, saturated to 0 … (2^bits − 1)."""
     if not math.isfinite(voltage):
         raise ValueError(f"voltage = {voltage!r} is not finite")
+    return quantised(float(voltage), bits, float(range_v))
+
+
+@njit(cache=True)
+def quantised(voltage: float, bits: int, range_v: float) -> float:
+    """:func:`quantise` of a finite ``voltage`` [V] (no check)."""
     step = daq_step(bits, range_v)
-    code = min(max(round(voltage / step), 0), 2 ** bits - 1)
+    top = 2 ** bits - 1
+    # Clipped to a code beyond either end before rounding: the same code, and no overflow.
+    scaled = min(max(voltage / step, -1.0), top + 1.0)
+    code = min(max(round(scaled), 0), top)
     return code * step
 
 
@@ -61,12 +76,17 @@ class PotentiometerDaq:
         self.neutral_in = neutral_in
         self._rng = np.random.default_rng(seed)
 
+    def noise(self, n: int) -> np.ndarray:
+        """The next ``n`` noise samples [V] (zeros without noise, and no draw)."""
+        if self.noise_std_v > 0.0:
+            return self._rng.normal(0.0, self.noise_std_v, n)
+        return np.zeros(n)
+
     def read(self, displacements_in: list[float]) -> list[float]:
         """Displacements [in] → quantised pot voltages [V]."""
         voltages = [pot_voltage(x, self.neutral_in) for x in displacements_in]
         if self.noise_std_v > 0.0:
-            voltages = [v + float(n) for v, n in
-                        zip(voltages, self._rng.normal(0.0, self.noise_std_v, len(voltages)))]
+            voltages = [v + float(n) for v, n in zip(voltages, self.noise(len(voltages)))]
         return [quantise(v, self.bits, self.range_v) for v in voltages]
 
     def displacements(self, voltages: list[float]) -> list[float]:

@@ -31,13 +31,15 @@ from __future__ import annotations
 
 import math
 
-from ccpp_cosim.linkage import kinematics
-from ccpp_cosim.linkage.actuator import PULSES_PER_INCH, StepperActuator, pulses_from_inches
-from ccpp_cosim.linkage.blades import N_BLADES, blade_pitches
-from ccpp_cosim.linkage.feedback import (DAQ_BITS, DAQ_RANGE_V, NEUTRAL_IN, PotentiometerDaq)
+import numpy as np
+
+from ccpp_cosim.linkage import kinematics, stepping
+from ccpp_cosim.linkage.actuator import PULSES_PER_INCH, pulses_from_inches
+from ccpp_cosim.linkage.blades import N_BLADES
+from ccpp_cosim.linkage.feedback import DAQ_BITS, DAQ_RANGE_V, NEUTRAL_IN, PotentiometerDaq
 from ccpp_cosim.linkage.settings import (clamp_settings, range_excess_deg,
                                          settings_from_normalised)
-from ccpp_cosim.model import Model, ModelError, boolean, integer, real
+from ccpp_cosim.model import Model, ModelError, boolean, integer, real, values_getter
 
 ACTUATORS = (1, 2, 3)
 BLADES = tuple(range(1, N_BLADES + 1))
@@ -128,49 +130,44 @@ class SwashPlateLinkage(Model):
                              f"{self.cyclic2_0}) deg are outside (±29, ±20, ±20) deg")
         limits = (math.ceil(self.L_min * PULSES_PER_INCH), math.floor(self.L_max * PULSES_PER_INCH))
         start = kinematics.inverse(self.collective_0, self.cyclic1_0, self.cyclic2_0)
-        self._actuators = [StepperActuator(pulses_from_inches(x), *limits, self.max_pulse_rate)
-                           for x in start]
-        if any(not limits[0] <= act.position <= limits[1] for act in self._actuators):
+        positions = [pulses_from_inches(x) for x in start]
+        if any(not limits[0] <= position <= limits[1] for position in positions):
             raise ModelError(f"initial displacements {start.tolist()} in lie outside the travel "
                              f"[L_min, L_max] = [{self.L_min}, {self.L_max}] in")
         self._daq = PotentiometerDaq(self.noise_std, self.seed, self.daq_bits, self.daq_range,
                                      self.L_pot_neutral)
+        self._noisy = self.noise_std > 0.0
+        work = self._work = np.zeros(stepping.N_WORK)
+        work[stepping.W_POSITIONS:stepping.W_POSITIONS + 3] = positions
+        work[stepping.W_TARGETS:stepping.W_TARGETS + 3] = positions
+        work[[stepping.W_MIN, stepping.W_MAX, stepping.W_MAX_RATE, stepping.W_OVERTRAVEL]] = (
+            *limits, self.max_pulse_rate, self.overtravel)
+        work[[stepping.W_NOISY, stepping.W_DAQ_BITS, stepping.W_DAQ_RANGE, stepping.W_NEUTRAL]] = (
+            float(self._noisy), self.daq_bits, self.daq_range, self.L_pot_neutral)
+        self._u = work[stepping.W_INPUTS:stepping.W_INPUTS + stepping.N_INPUTS]
+        self._reals = work[stepping.W_REALS:]
+        self._integers = np.zeros(len(stepping.INTEGER_OUTPUTS), dtype=np.int64)
+        self._booleans = np.zeros(len(stepping.BOOLEAN_OUTPUTS), dtype=np.bool_)
+        self._booleans[stepping.B_AT_LIMIT] = self.at_limit
+        self._booleans[stepping.B_MEAS_VALID] = self.meas_valid
         self._cmd_key: tuple[float, float, float] | None = None
-        self._targets = [act.position for act in self._actuators]
-        self._guess = None
-        self._meas_guess = None
-        self._reached = self._settings_of([act.position for act in self._actuators])
-        if self._reached is None:
+        if self._settings_of(positions) is None:
             raise ModelError("initial actuator positions give no linkage setting")
-        self._meas = self._reached
-        self._meas_voltages: list[float] | None = None
-        self._out_positions: tuple[int, ...] | None = None
-        self._reached_key = None
+        work[stepping.W_MEASURED:stepping.W_MEASURED + 3] = work[stepping.W_REACHED:stepping.W_REACHED + 3]
         self.warnings = []
-        self._update_outputs()
+        self._u[stepping.U_SHAFT] = self.shaft_angle
+        self._draw_noise()
+        stepping.publish(work, self._integers, self._booleans)
+        self._store_outputs()
 
     # ------------------------------------------------------------------ kinematics helpers
 
-    def _settings_of(self, positions: list[int], measured: bool = False):
-        """Settings [deg] for actuator positions [pulse] (extrapolated), or None if the linkage
-        cannot be there (no root, or beyond the overtravel)."""
-        displacements = [p / PULSES_PER_INCH for p in positions]
-        return self._solve(displacements, measured)
-
-    def _solve(self, displacements: list[float], measured: bool = False):
-        guess = self._meas_guess if measured else self._guess
-        try:
-            abc = kinematics.solve_normalised(displacements, guess)
-        except kinematics.UnreachableError:
+    def _settings_of(self, positions: list[int]) -> tuple[float, float, float] | None:
+        """Settings [deg] for actuator positions [pulse] (extrapolated; the reached setting from
+        now on), or None if the linkage cannot be there (no root, or beyond the overtravel)."""
+        if not stepping.solve_positions(self._work, np.array(positions, dtype=float)):
             return None
-        settings = settings_from_normalised(*abc)
-        if not measured and range_excess_deg(*settings) > self.overtravel:
-            return None
-        if measured:
-            self._meas_guess = abc
-        else:
-            self._guess = abc
-        return settings
+        return tuple(self._work[stepping.W_REACHED:stepping.W_REACHED + 3].tolist())
 
     # ------------------------------------------------------------------ stepping
 
@@ -193,65 +190,66 @@ class SwashPlateLinkage(Model):
         self.cmd_clamped = clamped != cmd
         if self.cmd_clamped:
             self.warnings.append(f"commanded settings {cmd} deg clamped to {clamped} deg")
-        self._targets = [pulses_from_inches(x) for x in kinematics.inverse(*clamped)]
+        self._work[stepping.W_TARGETS:stepping.W_TARGETS + 3] = [
+            pulses_from_inches(x) for x in kinematics.inverse(*clamped)]
 
-    def _move(self, dt: float) -> bool:
-        """Advance the actuators over dt [s]; True if a travel limit stopped one."""
-        if self.manual:
-            stopped = False
-            for j, act in zip(ACTUATORS, self._actuators):
-                rate = getattr(self, f"pulse_rate_{j}")
-                if rate > self.max_pulse_rate:
-                    self.warnings.append(f"pulse_rate_{j} = {rate!r} pulse/s saturated at "
-                                         f"max_pulse_rate = {self.max_pulse_rate!r} pulse/s")
-                    rate = self.max_pulse_rate
-                stopped |= act.drive(rate, getattr(self, f"direction_{j}"), dt)
-            return stopped
-        self._auto_targets()
-        ways = [abs(t - act.position) for t, act in zip(self._targets, self._actuators)]
-        longest = max(ways)
-        stopped = False
-        for act, target, way in zip(self._actuators, self._targets, ways):
-            act.max_rate = self.max_pulse_rate * way / longest if longest else self.max_pulse_rate
-            stopped |= act.seek(target, dt)
-        return stopped
+    def _draw_noise(self) -> None:
+        if self._noisy:
+            self._work[stepping.W_NOISE:stepping.W_NOISE + 3] = self._daq.noise(3)
 
     def step(self, t: float, dt: float) -> None:
         self.warnings = []
-        self._check_inputs()
-        before = [act.position for act in self._actuators]
-        stopped = self._move(dt)
-        after = [act.position for act in self._actuators]
-        if after != before:
-            reached = self._settings_of(after)
-            if reached is None:
-                reached = self._stall(before, after)
-                stopped = True
-            self._reached = reached
-        self.at_limit = stopped
-        self._update_outputs()
+        inputs = _inputs(self)
+        if not all(map(math.isfinite, inputs)):
+            self.require_finite_inputs()
+        if self._noisy or not self.manual:
+            self._check_inputs()        # before the noise is drawn or new targets are set
+        self._u[:] = inputs
+        if not self.manual:
+            self._auto_targets()
+        self._draw_noise()
+        flags = stepping.linkage_step(dt, self._work, self._integers, self._booleans)
+        if flags:
+            self._sort_out(flags)
+        self._store_outputs()
 
-    def _stall(self, before: list[int], after: list[int]):
+    def _sort_out(self, flags: int) -> None:
+        """Messages for a step's flags; the stall of a move the linkage cannot take."""
+        if flags & stepping.BAD_INPUT:
+            self._check_inputs()
+        for j in ACTUATORS:
+            if flags & (1 << (j - 1)):
+                self.warnings.append(f"pulse_rate_{j} = {getattr(self, f'pulse_rate_{j}')!r} "
+                                     f"pulse/s saturated at max_pulse_rate = "
+                                     f"{self.max_pulse_rate!r} pulse/s")
+        if flags & stepping.STALLED:
+            self._stall()
+            self._booleans[stepping.B_AT_LIMIT] = True
+            stepping.publish(self._work, self._integers, self._booleans)
+
+    def _stall(self) -> None:
         """The linkage cannot take the new positions: keep, one actuator at a time, the moves that
         leave it reachable or bring it back towards the range; the others stall."""
+        work = self._work
+        before = [int(p) for p in work[stepping.W_BEFORE:stepping.W_BEFORE + 3]]
+        after = [int(p) for p in work[stepping.W_POSITIONS:stepping.W_POSITIONS + 3]]
         positions = list(before)
-        reached = self._reached
-        excess = range_excess_deg(*reached)
+        excess = range_excess_deg(*work[stepping.W_REACHED:stepping.W_REACHED + 3])
         for k in range(3):
             if after[k] == before[k]:
                 continue
             trial = list(positions)
             trial[k] = after[k]
-            settings = self._settings_of(trial)
+            settings = self._settings_of(trial)     # the reached setting when not None
             if settings is not None or self._reduces_excess(trial, excess):
                 positions = trial
                 if settings is not None:
-                    reached, excess = settings, range_excess_deg(*settings)
-        for act, position in zip(self._actuators, positions):
-            if act.position != position:
-                act.hold_at(position)
+                    excess = range_excess_deg(*settings)
+        for j, position in enumerate(positions):
+            if after[j] != position:
+                work[stepping.W_POSITIONS + j] = position
+                work[stepping.W_FRACTIONS + j] = 0.0
         self.warnings.append(f"linkage at its reach: actuators held at {positions} pulses")
-        return reached
 
     def _reduces_excess(self, positions: list[int], excess: float) -> bool:
         try:
@@ -262,28 +260,9 @@ class SwashPlateLinkage(Model):
 
     # ------------------------------------------------------------------ outputs
 
-    def _update_outputs(self) -> None:
-        positions = tuple(act.position for act in self._actuators)
-        if positions != self._out_positions or self._daq.noise_std_v > 0.0:
-            # Displacements, readings and their solve are functions of the positions (without
-            # noise): recomputed only when an actuator moved.
-            self._out_positions = positions
-            displacements = [act.displacement_in for act in self._actuators]
-            voltages = self._daq.read(displacements)
-            self.L_1, self.L_2, self.L_3 = displacements
-            self.pulses_1, self.pulses_2, self.pulses_3 = positions
-            self.V_pot_1, self.V_pot_2, self.V_pot_3 = voltages
-            if voltages != self._meas_voltages:      # the solve only when a reading changed
-                self._meas_voltages = voltages
-                measured = self._solve(self._daq.displacements(voltages), measured=True)
-                self.meas_valid = measured is not None
-                if measured is not None:
-                    self._meas = measured
-        self.collective_meas, self.cyclic1_meas, self.cyclic2_meas = self._meas
-        self.collective, self.cyclic1, self.cyclic2 = self._reached
-        self.in_position = positions == tuple(self._targets)
-        if self._reached is not self._reached_key:
-            self._reached_key = self._reached
-            self._reached_rad = tuple(math.radians(s) for s in self._reached)
-        (self.blade_pitch_1, self.blade_pitch_2, self.blade_pitch_3,
-         self.blade_pitch_4) = blade_pitches(*self._reached_rad, self.shaft_angle)
+    def _store_outputs(self) -> None:
+        self.__dict__.update(zip(stepping.OUTPUT_NAMES, self._reals.tolist()
+                                 + self._integers.tolist() + self._booleans.tolist()))
+
+
+_inputs = values_getter(stepping.INPUT_NAMES)

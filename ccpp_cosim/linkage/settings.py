@@ -23,6 +23,10 @@ from __future__ import annotations
 
 import math
 
+from numba import njit
+
+from ccpp_cosim import numba_cache  # noqa: F401  (kernel cache that survives FMU unpacking)
+
 COLLECTIVE_MAX_DEG = 29.0
 CYCLIC_MAX_DEG = 20.0
 #: eq. 3: collective percentage per degree, 200 % / 58° = 3.44828 (the paper prints 3.44838).
@@ -52,21 +56,25 @@ def normalised_inputs(collective_deg: float, cyclic1_deg: float,
     return a, y * abs(y) / rho, x * abs(x) / rho
 
 
+@njit(cache=True)
 def settings_from_normalised(a: float, b: float, c: float) -> tuple[float, float, float]:
     """Inverse of :func:`normalised_inputs`: (a, b, c) [1] → (collective, cyclic1, cyclic2) [deg]."""
+    a, b, c = float(a), float(b), float(c)
     rho = abs(b) + abs(c)
     x = math.copysign(math.sqrt(abs(c) * rho), c)
     y = math.copysign(math.sqrt(abs(b) * rho), b)
     return 100.0 * a / K_COLL, 100.0 * x / K_CYC, 100.0 * y / K_CYC
 
 
+@njit(cache=True)
 def range_excess_deg(collective_deg: float, cyclic1_deg: float, cyclic2_deg: float) -> float:
     """How far [deg] the settings lie outside the paper's ranges (0 inside; inf for NaN)."""
+    values = (float(collective_deg), float(cyclic1_deg), float(cyclic2_deg))
     excess = 0.0
-    for value, limit in zip((collective_deg, cyclic1_deg, cyclic2_deg), SETTING_LIMITS_DEG):
-        if not math.isfinite(value):
+    for k in range(3):
+        if not math.isfinite(values[k]):
             return math.inf
-        excess = max(excess, abs(value) - limit)
+        excess = max(excess, abs(values[k]) - SETTING_LIMITS_DEG[k])
     return excess
 
 
