@@ -25,7 +25,7 @@ than its tolerance (0.5 ms) after the deadline, wherever the lateness arose.
 from __future__ import annotations
 
 import argparse
-import statistics
+import os
 import subprocess
 import time
 
@@ -64,17 +64,15 @@ def run_case(rig: str, baud: int, rate: float | None, seconds: float) -> dict[st
         dt = 1.0 / rate if rate else 0.002
         steps = round(seconds * rate) if rate else 1000
         pacer = WallClockPacer() if rate else None
-        round_trips = []
         if pacer:
             pacer.start()
         started = time.perf_counter()
         for k in range(steps):
             proxy.step(k * dt, dt)
-            round_trips.append(proxy.round_trip)
             if pacer:
                 pacer.wait((k + 1) * dt)
         elapsed = time.perf_counter() - started
-        failed = proxy.link_failed_steps
+        link = proxy.monitor.snapshot()
         proxy.terminate()
     finally:
         process.terminate()
@@ -82,11 +80,11 @@ def run_case(rig: str, baud: int, rate: float | None, seconds: float) -> dict[st
     report = pacer.report() if pacer else None
     return {"rig": rig, "baud": baud, "target": rate or 0.0, "steps": steps,
             "rate": steps / elapsed,
-            "misses": report.late_steps if report else 0, "failed": failed,
+            "misses": report.late_steps if report else 0, "failed": link.missed_steps,
             "miss_pct": 100 * report.late_fraction if report else 0.0,
             "worst_late_ms": 1e3 * report.worst_lateness if report else 0.0,
-            "rt_mean_ms": 1e3 * statistics.fmean(round_trips),
-            "rt_max_ms": 1e3 * max(round_trips),
+            "rt_mean_ms": 1e3 * link.round_trip_mean, "rt_p99_ms": 1e3 * link.round_trip_p99,
+            "rt_p999_ms": 1e3 * link.round_trip_p999, "rt_max_ms": 1e3 * link.round_trip_max,
             "wire_ms": 1e3 * wire_time(exchange_bytes(), baud) if baud else 0.0}
 
 
@@ -100,19 +98,23 @@ def main() -> int:
              ("emulator", 0, 100.0), ("firmware", 0, 100.0),
              ("emulator", 0, 500.0), ("firmware", 0, 500.0),
              ("emulator", 0, None), ("firmware", 0, None)]
+    print(f"load average at the start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"{'rig':>8} {'baud':>8} {'target Hz':>9} {'steps':>6} {'rate Hz':>8} {'misses':>7} "
-          f"{'miss %':>7} {'worst late ms':>13} {'RTT mean ms':>11} {'RTT max ms':>10} "
-          f"{'wire ms':>8} {'failed':>6}")
+          f"{'miss %':>7} {'worst late ms':>13} {'RTT mean ms':>11} {'p99':>7} {'p99.9':>7} "
+          f"{'RTT max ms':>10} {'wire ms':>8} {'failed':>6}")
     for rig, baud, rate in cases:
         r = run_case(rig, baud, rate, args.seconds)
         target = f"{r['target']:.0f}" if rate else "max"
         print(f"{r['rig']:>8} {r['baud'] or 'pty':>8} {target:>9} {r['steps']:>6} "
               f"{r['rate']:>8.1f} {r['misses']:>7} {r['miss_pct']:>7.2f} "
-              f"{r['worst_late_ms']:>13.3f} {r['rt_mean_ms']:>11.3f} {r['rt_max_ms']:>10.3f} "
+              f"{r['worst_late_ms']:>13.3f} {r['rt_mean_ms']:>11.3f} {r['rt_p99_ms']:>7.3f} "
+              f"{r['rt_p999_ms']:>7.3f} {r['rt_max_ms']:>10.3f} "
               f"{r['wire_ms']:>8.3f} {r['failed']:>6}", flush=True)
     print(f"wire ms: UART time of one command + telemetry exchange ({exchange_bytes()} bytes, "
           "8N1); "
-          "115200 baud cannot carry 500 Hz (last line, shown for contrast).")
+          "115200 baud cannot carry 500 Hz (last line, shown for contrast); RTT percentiles "
+          "in 10 µs bins up to 10 ms; load average at the end: "
+          + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
 
 

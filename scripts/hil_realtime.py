@@ -5,9 +5,12 @@ The rig is ``ccpp-cosim rig-emulator --clock realtime`` (the plant follows the w
 real rig's does; the telemetry is sampled when a command arrives) or, with ``--rig firmware``, the
 rig firmware compiled for the host in real time. The same system, with the same controller
 settings, is run all-simulated for the reference. Printed: the speed over the settled part of
-both runs (mean, standard deviation, largest deviation from the setpoint), the link's round trip
-and the pacing report; the verdict: the HIL speed's settled mean within 1 % of the setpoint of
-the all-simulated run's, and its standard deviation within 1 % of the setpoint (no limit cycle).
+both runs (mean, standard deviation, largest deviation from the setpoint), the link's figures
+(round trips, misses, retries, errors, how far the rig's clock fell behind), the pacing report
+and the load average before and after; the verdict: the HIL speed's settled mean within 1 % of
+the setpoint of the all-simulated run's, and its standard deviation within 1 % of the setpoint
+(no limit cycle). A rig whose plant fell more than 50 ms behind the wall clock (a host that
+could not step it in real time) is named as the cause, not the loop.
 
 Run: ``python scripts/hil_realtime.py [--seconds 60] [--rig emulator|firmware] [--baud B]
 [--step S] [--set controller.speed_kp=0.0044 ...]`` (default: the system's ``[hil]`` table).
@@ -18,6 +21,7 @@ that cannot keep real time shows up as late steps, and so does its effect on the
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import tempfile
 from pathlib import Path
@@ -26,19 +30,24 @@ import numpy as np
 
 from ccpp_cosim import systems
 from ccpp_cosim.cli.rig_emulator import spawn
-from ccpp_cosim.hw.pacing import WallClockPacer
-from ccpp_cosim.master import Simulation, load_system, read_results
+from ccpp_cosim.hw.hil_pacer import HilPacer
+from ccpp_cosim.master import Simulation, SimulationError, load_system, read_results
 from ccpp_cosim.master.hil import swap_in_proxy
 from ccpp_cosim.master.spec import apply_values
 
 SETPOINT_RPM = 450.0
 TOLERANCE = 0.01          # of the setpoint (README)
 SETTLE_S = 2.0            # s: the spin-up is over
+LAG_LIMIT = 0.05          # s: a rig clock further behind did not keep real time
 
 
 def start_rig(rig: str, baud: int, seconds: float) -> tuple[subprocess.Popen, str]:
     options = ["--firmware"] if rig == "firmware" else (["--baud", str(baud)] if baud else [])
     return spawn("--clock", "realtime", *options, "--duration", str(seconds))
+
+
+def load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def settled(rows: dict, speed: str) -> np.ndarray:
@@ -66,6 +75,7 @@ def main() -> int:
     hil_settings = {k: v for k, v in spec.hil.parameters.items()
                     if "." in k and k not in values}
     simulated_spec = apply_values(spec, hil_settings, source="[hil]") if hil_settings else spec
+    print(f"load average before: {load()}")
     with tempfile.TemporaryDirectory() as out:
         simulated = read_results(Simulation(simulated_spec, mode="in-process").run(
             Path(out) / "sim", progress=False).csv)[0]
@@ -77,10 +87,14 @@ def main() -> int:
                 hil_spec = hil_spec.with_changes(step=args.step)
             if hil_spec.outputs:
                 hil_spec = hil_spec.with_changes(outputs=hil_spec.outputs + ("rig.round_trip",))
-            pacer = WallClockPacer()
-            result = Simulation(hil_spec, mode="fmu").run(Path(out) / "hil", progress=False,
-                                                          pacer=pacer)
-            hil = read_results(result.csv)[0]
+            pacer = HilPacer()
+            try:
+                Simulation(hil_spec, mode="fmu").run(Path(out) / "hil", progress=False,
+                                                     pacer=pacer)
+                status = "ok"
+            except SimulationError as error:      # the rows before it are on disk
+                status = f"error: {error}"
+            hil = read_results(Path(out) / "hil" / f"{hil_spec.name}.csv")[0]
         finally:
             process.terminate()
             process.wait(10)
@@ -94,13 +108,20 @@ def main() -> int:
     if round_trip is not None:
         print(f"round trip: mean {1e3 * round_trip[1:].mean():.2f} ms, max "
               f"{1e3 * round_trip.max():.2f} ms")
-    print(f"pacing: {pacer.report().summary()}")
+    report = pacer.report()
+    print(f"pacing: {report.summary()}")
+    print(f"run: {status}")
+    print(f"load average after: {load()}")
     tolerance = TOLERANCE * SETPOINT_RPM
     offset = abs(hil_speed.mean() - reference)
-    ok = offset <= tolerance and hil_speed.std() <= tolerance
+    ok = offset <= tolerance and hil_speed.std() <= tolerance and status == "ok"
     print(f"HIL speed mean {offset:.2f} rpm from the all-simulated mean, std "
           f"{hil_speed.std():.2f} rpm: {'within' if ok else 'OUTSIDE'} {100 * TOLERANCE:g} % of "
           f"{SETPOINT_RPM:g} rpm")
+    lag = max((link.rig_clock_lag_max or 0.0 for link in report.links), default=0.0)
+    if lag > LAG_LIMIT:
+        print(f"not a real-time test: the rig's clock fell up to {lag:.3f} s behind the host's "
+              "(its plant could not be stepped in real time on this machine), not a rig fault")
     return 0 if ok else 1
 
 
