@@ -59,6 +59,24 @@ LIVE_SECONDS = 12.0   # s of simulation kept for the plots
 CONSOLE_STOP_TIME = 1e7   # s: the run's stop time (the operator stops it)
 
 
+def check_system(system: SystemSpec) -> None:
+    """ValueError (one line) unless the system has the controller the console drives."""
+    if CONTROLLER not in {c.name for c in system.components}:
+        raise ValueError(f"system {system.name!r} has no component {CONTROLLER!r}: the "
+                         "console drives the controller's inputs (docs/interface.md)")
+
+
+def with_panel_outputs(system: SystemSpec) -> SystemSpec:
+    """The system recording the panel's signals too (the master puts only recorded and
+    connected outputs on its buses); those of components it does not have are left out."""
+    if not system.outputs:
+        return system
+    names = {c.name for c in system.components}
+    extra = [s for s in PANEL_SIGNALS
+             if s.split(".", 1)[0] in names and s not in system.outputs]
+    return system.with_changes(outputs=tuple(system.outputs) + tuple(extra))
+
+
 @dataclass
 class Segment:
     """One stretch of constant pacing (between pauses and speed changes)."""
@@ -174,10 +192,7 @@ class ConsoleSession:
         self.replay_path: Path | None = None
         self._stop_requested: str | None = None
         self._estop_pending = False
-        spec_names = {c.name for c in system.components}
-        if CONTROLLER not in spec_names:
-            raise ValueError(f"system {system.name!r} has no component {CONTROLLER!r}: the "
-                             "console drives the controller's inputs (docs/interface.md)")
+        check_system(system)
         self._replay_system = replay_system
         self.state = OperatorState(gains={})
         self._applied = self.state.controller_inputs()
