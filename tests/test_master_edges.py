@@ -112,6 +112,19 @@ def test_cli_run_that_the_fmu_ends_exits_zero(edges_fmus: dict[str, Path], tmp_p
     assert json.loads((tmp_path / "out" / "run.json").read_text())["status"] == "terminated"
 
 
+def test_a_warning_from_a_get_lets_the_run_go_on_with_the_values_read(
+        edges_fmus: dict[str, Path], tmp_path: Path) -> None:
+    # FMI 2.0 §2.1.3: fmi2Warning means "the result is usable", unlike Discard, Error and Fatal.
+    data = system(edges_fmus["variable"], components={
+        "a": {"fmu": str(edges_fmus["variable"]), "parameters": {"warn_from": 3}}})
+    result = run_system(parse_system(data), tmp_path)
+    assert result.status == "ok" and result.steps == 10, result.message
+    rows = read_results(result.csv)[0]
+    np.testing.assert_allclose(rows["time"], np.arange(11) * 0.1, atol=1e-12)
+    np.testing.assert_allclose(rows["a.w"], rows["time"], atol=1e-12)  # read on warned steps too
+    np.testing.assert_array_equal(rows["a.count"], np.arange(11))
+
+
 # --- Strings, and events on every type ---------------------------------------------------------
 
 def test_strings_are_recorded_quoted_connected_and_set_by_events(

@@ -226,8 +226,16 @@ def test_a_worker_killed_mid_sweep_costs_only_its_run_in_flight(
         assert (out / "runs" / run_id / "m.csv").is_file() or any(
             (out / "runs" / run_id).glob("*.csv")), run_id
     for folder in deployment.worker_dirs:
-        left = [p for p in folder.rglob("*.csv")]
+        # (an FMU unpacked there carries its own data tables, which are not run files)
+        left = [p for p in folder.rglob("*.csv") if not _inside_unpacked_fmu(p, folder)]
         assert left == [], left
+
+
+def _inside_unpacked_fmu(path: Path, root: Path) -> bool:
+    """Whether ``path`` lies in an unpacked FMU (a folder holding a modelDescription.xml) under
+    ``root``."""
+    return any((parent / "modelDescription.xml").is_file()
+               for parent in path.parents if parent.is_relative_to(root))
 
 
 def test_fmus_are_shipped_to_workers_that_cannot_see_the_clients_build(

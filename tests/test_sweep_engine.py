@@ -117,7 +117,7 @@ def _tasks_on_scheduler(dask_scheduler: object) -> int:
 
 def test_runs_stream_through_a_window_the_size_of_the_cluster(client: object,
                                                               tmp_path: Path) -> None:
-    """40 runs on 2 single-thread workers: never more than the window (2 per thread) of
+    """40 runs on 2 single-thread workers: never more than the window (1 per thread) of
     futures in the client, nor on the scheduler more than the window plus the finished runs
     whose release it has not handled yet (at most one window), every row there."""
     import threading
@@ -242,6 +242,7 @@ def test_a_run_that_kills_its_worker_is_a_row_and_the_others_finish(
     assert list(table["status"]) == ["ok", "error", "ok"]
     assert "task failed on the cluster" in table["message"][1]
     np.testing.assert_allclose(table["y"][[0, 2]], [0.2, 0.2])
+    client.wait_for_workers(2, timeout=120)  # the nannies' new workers, for the tests after
 
 
 def test_resume_runs_only_the_missing_ids(client: object, tmp_path: Path) -> None:
@@ -280,6 +281,7 @@ def test_a_table_with_other_figures_is_refused(client: object, tmp_path: Path) -
 def test_an_existing_scheduler_by_address_runs_the_sweep(client: object, tmp_path: Path) -> None:
     address = client.scheduler.address
     assert address.startswith("tcp://127.0.0.1:")
+    client.wait_for_workers(2, timeout=120)  # whole again after a test that crashed a worker
     assert list(client.nthreads().values()) == [1, 1]  # two processes, one thread each
     result = run_sweep(make_sweep({"lag.K": [1.0, 2.0]}, stop=0.2), tmp_path,
                        scheduler=address, progress=False, keep="all")

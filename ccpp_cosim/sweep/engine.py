@@ -275,28 +275,25 @@ def _mark_interrupted(out_dir: Path) -> None:
 QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
                  "distributed.admin.system-monitor.gil.enabled": False}
 
-#: Runs in flight per worker thread: enough that no worker waits for its next run, few enough
-#: that the scheduler's graph and the client's futures stay the size of the cluster, not of the
-#: sweep, and that a lost worker holds at most its run in flight and one queued.
-WINDOW_PER_THREAD = 2
-_WINDOW_REFRESH_S = 5.0  # how often the window follows a cluster that grows or shrinks
+#: Runs in flight per worker thread: one, so that every worker holds only the run it computes.
+#: A worker killed by its run (a crash in native code) then takes no other run with it; with
+#: two per thread its queued neighbour died with it, was queued behind the crashing run's retry
+#: on the next worker, died again and was failed by Dask (allowed-failures 1) for a crash not
+#: its own. The scheduler's graph and the client's futures stay the size of the cluster.
+WINDOW_PER_THREAD = 1
 
 
 class _Window:
-    """The size of the submission window, from the cluster's threads (refreshed now and then)."""
+    """The size of the submission window: the threads of the workers alive now, asked of the
+    scheduler at every submission (a worker restarting after a crash has none, so the runs
+    in flight never outnumber the threads that can compute them)."""
 
     def __init__(self, client: Any) -> None:
         self.client = client
-        self.checked = -math.inf
-        self.size = 2
 
     def __call__(self) -> int:
-        now = _time.monotonic()
-        if now - self.checked > _WINDOW_REFRESH_S:
-            self.checked = now
-            threads = sum(self.client.nthreads().values())
-            self.size = max(2, WINDOW_PER_THREAD * threads)
-        return self.size
+        threads = sum(self.client.nthreads().values())
+        return max(1, WINDOW_PER_THREAD * threads)
 
 
 class _Progress:
@@ -348,6 +345,20 @@ def _prepare_workers(client: Any, spec: SweepSpec, fmu_dir: Path | None,
         raise SweepFileError(spec.path, "system", problem)
     plugins.append(workers.warm_up(client, system, spec.mode))
     return system
+
+
+_INTERRUPT_CHECK_S = 0.1  # how long a wait for the next finished run goes without a Ctrl-C check
+
+
+def _wait_for_one(futures: list[Any]) -> None:
+    """Block until one of ``futures`` has finished (or failed), or a short time has passed, so a
+    finished run is taken at once (no polling delay per run) and an interrupt is still seen."""
+    from distributed import wait
+
+    try:
+        wait(futures, timeout=_INTERRUPT_CHECK_S, return_when="FIRST_COMPLETED")
+    except TimeoutError:
+        pass
 
 
 def _submit_all(client: Any, spec: SweepSpec, todo: list[Case], out_dir: Path,
@@ -402,7 +413,7 @@ def _stream(client: Any, spec: SweepSpec, system: SystemSpec, todo: list[Case], 
                                             f"{len(todo)} runs (the table has every finished run)")
             done = finished.next_batch(block=False)
             if not done:
-                _time.sleep(0.05)
+                _wait_for_one(list(in_flight))
                 continue
             for future in done:
                 case = in_flight.pop(future)

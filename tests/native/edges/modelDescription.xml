@@ -34,6 +34,7 @@
     <ScalarVariable name="text_in" valueReference="60" causality="input" variability="discrete" description="a string in"><String start="none"/></ScalarVariable>
     <ScalarVariable name="text" valueReference="61" causality="output" variability="discrete" initial="exact" description="text_in as received"><String start="none"/></ScalarVariable>
     <ScalarVariable name="tag" valueReference="62" causality="parameter" variability="tunable" initial="exact" description="a label"><String start="edges"/></ScalarVariable>
+    <ScalarVariable name="warn_from" valueReference="26" causality="parameter" variability="fixed" initial="exact" description="fmi2GetReal returns fmi2Warning from this step on (0: never)"><Integer start="0" min="0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

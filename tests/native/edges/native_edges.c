@@ -18,6 +18,8 @@
  *               asks to end the run: doStep returns Discard, fmi2Terminated is true and
  *               fmi2LastSuccessfulTime is t + end_fraction * h
  *   Real        end_fraction parameter, 0..1 (default 1: the step was completed)
+ *   Integer     warn_from  parameter: once count >= warn_from (> 0), every fmi2GetReal returns
+ *               fmi2Warning (values delivered, a warning logged), which lets the run go on
  *
  * The model description in this folder says canHandleVariableCommunicationStepSize="true";
  * the test fixture also packs the same library with "false".
@@ -29,13 +31,13 @@
 #include "fmi2Functions.h"
 
 enum { W, W_IN, W_ECHO, TEMP, TEMP_IN, TEMP_ECHO, LENGTH_IN, LIMIT, END_FRACTION, N_REAL };
-enum { LEVEL_IN = 20, LEVEL, GEAR_IN, GEAR, COUNT, END_COUNT };
+enum { LEVEL_IN = 20, LEVEL, GEAR_IN, GEAR, COUNT, END_COUNT, WARN_FROM };
 enum { FLAG_IN = 40, FLAG };
 enum { TEXT_IN = 60, TEXT, TAG };
 
 typedef struct {
     fmi2Real r[N_REAL];
-    fmi2Integer level_in, level, gear_in, gear, count, end_count;
+    fmi2Integer level_in, level, gear_in, gear, count, end_count, warn_from;
     fmi2Boolean flag_in, flag, terminated;
     fmi2Real last_time;
     char text_in[256], text[256], tag[256];
@@ -102,6 +104,12 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         if (vr[i] >= N_REAL) return fmi2Error;
         v[i] = inst->r[vr[i]];
     }
+    if (inst->warn_from > 0 && inst->count >= inst->warn_from) {
+        char line[80];
+        snprintf(line, sizeof line, "values read at count %d (warn_from)", (int)inst->count);
+        say(inst, fmi2Warning, line);
+        return fmi2Warning;
+    }
     return fmi2OK;
 }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
@@ -123,6 +131,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
             case GEAR: v[i] = inst->gear; break;
             case COUNT: v[i] = inst->count; break;
             case END_COUNT: v[i] = inst->end_count; break;
+            case WARN_FROM: v[i] = inst->warn_from; break;
             default: return fmi2Error;
         }
     }
@@ -137,6 +146,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
                 if (v[i] < 1 || v[i] > 3) { say(inst, fmi2Error, "gear out of range"); return fmi2Error; }
                 inst->gear_in = v[i]; break;
             case END_COUNT: inst->end_count = v[i]; break;
+            case WARN_FROM: inst->warn_from = v[i]; break;
             default: return fmi2Error;
         }
     }
