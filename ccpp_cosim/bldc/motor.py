@@ -17,27 +17,21 @@ Defaults: :data:`ccpp_cosim.bldc.parameters.DEFAULTS`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import ClassVar
 
 import numpy as np
 
 from ccpp_cosim.bldc import layout as ix
+from ccpp_cosim.bldc import step as kernel_step
 from ccpp_cosim.bldc.amplifier import current_loop_gains
-from ccpp_cosim.bldc.average import advance_average, average_outputs
-from ccpp_cosim.bldc.first_order import advance_first_order, first_order_outputs
+from ccpp_cosim.bldc.average import average_outputs
+from ccpp_cosim.bldc.first_order import first_order_outputs
 from ccpp_cosim.bldc.parameters import DEFAULTS, V_REF_MAX, V_REF_MIN, AmplifierMode, SimulationMode
-from ccpp_cosim.bldc.switching import advance_switching, switching_outputs
-from ccpp_cosim.model import Model, ModelError, Variable, boolean, integer, real
+from ccpp_cosim.bldc.step import RAD_S_TO_RPM
+from ccpp_cosim.bldc.switching import switching_outputs
+from ccpp_cosim.model import Model, ModelError, Variable, boolean, integer, real, values_getter
 
-RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
-
-_OUTPUT_SLOTS = (
-    ("T_e", ix.Y_TE), ("v_a", ix.Y_VA), ("v_b", ix.Y_VB), ("v_c", ix.Y_VC),
-    ("e_a", ix.Y_EA), ("e_b", ix.Y_EB), ("e_c", ix.Y_EC),
-    ("i_a", ix.Y_IA), ("i_b", ix.Y_IB), ("i_c", ix.Y_IC),
-    ("i_dc", ix.Y_IDC), ("P_elec", ix.Y_PELEC), ("theta_e", ix.Y_THETA_E), ("duty", ix.Y_DUTY),
-)
+__all__ = ["BldcMotor", "RAD_S_TO_RPM"]
 
 
 def _variables() -> tuple[Variable, ...]:
@@ -115,39 +109,31 @@ class BldcMotor(Model):
         self._x[ix.X_EDGE_SIGN] = 1.0
         self._x[ix.X_TIME] = start_time
         self._w0 = self.stored_energy()
-        mode = self.mode
-        self._advance: Callable[..., None]
-        if mode == SimulationMode.SWITCHING:
-            self._advance = self._advance_switching
-            self._outputs = switching_outputs
-        elif mode == SimulationMode.AVERAGE:
-            h = self.dt_average
-            self._advance = lambda t, dt: advance_average(self._x, self._p, self._u, t, dt, h, self._y)
-            self._outputs = average_outputs
-        else:
-            h = self.dt_average
-            self._advance = lambda t, dt: advance_first_order(self._x, self._p, self._u, t, dt, h,
-                                                              self._y)
-            self._outputs = first_order_outputs
+        self._mode = int(self.mode)
+        self._outputs = (switching_outputs, average_outputs,
+                         first_order_outputs)[SimulationMode(self.mode)]
+        self._reals = np.zeros(len(kernel_step.REAL_OUTPUTS))
+        self._integers = np.zeros(len(kernel_step.INTEGER_OUTPUTS), dtype=np.int64)
         self._load_inputs()
         self._outputs(self._x, self._p, self._u, self._y)
+        kernel_step.gather_outputs(self._x, self._y, self._reals, self._integers)
         self._store_outputs()
 
     def step(self, t: float, dt: float) -> None:
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ModelError(f"dt = {dt!r} s must be positive and finite")
-        self._check_inputs()
         self._load_inputs()
-        self._advance(t, dt)
-        self._store_outputs()
-
-    def _advance_switching(self, t: float, dt: float) -> None:
-        if not advance_switching(self._x, self._p, self._u, t, dt, self._y):
+        done = kernel_step.bldc_step(self._mode, self._x, self._p, self._u, t, dt,
+                                     self.dt_average, self._y, self._reals, self._integers)
+        if done == kernel_step.BAD_INPUT:
+            if not (math.isfinite(dt) and dt > 0.0):
+                raise ModelError(f"dt = {dt!r} s must be positive and finite")
+            self._check_inputs()
+        elif done == kernel_step.RUNAWAY:
             raise ModelError(
                 f"the switching model's internal steps vanish at shaft speed "
                 f"{self._x[ix.X_OMEGA]:.4g} rad/s (load torque {self.T_load:.4g} N.m): the motor "
                 f"is running away, as in an unstable co-simulation (a communication step too "
                 f"long for the load's coupling to the shaft?)")
+        self._store_outputs()
 
     # energy bookkeeping (J), for balances over a run
 
@@ -223,21 +209,13 @@ class BldcMotor(Model):
         return p
 
     def _load_inputs(self) -> None:
-        u = self._u
-        u[ix.U_VREF] = self.v_ref
-        u[ix.U_ENABLE] = 1.0 if self.enable else 0.0
-        u[ix.U_DIR] = float(self.direction)
-        u[ix.U_TLOAD] = self.T_load
+        self._u[:] = _inputs(self)
 
     def _store_outputs(self) -> None:
-        y = self._y.tolist()
-        for name, slot in _OUTPUT_SLOTS:
-            setattr(self, name, y[slot])
-        self.hall_a = int(y[ix.Y_HA])
-        self.hall_b = int(y[ix.Y_HB])
-        self.hall_c = int(y[ix.Y_HC])
-        omega = float(self._x[ix.X_OMEGA])
-        self.omega_m = omega
-        self.speed_rpm = omega * RAD_S_TO_RPM
-        self.hall_speed_rpm = y[ix.Y_HALL_SPEED] * RAD_S_TO_RPM
-        self.theta_m = float(self._x[ix.X_THETA])
+        self.__dict__.update(zip(kernel_step.OUTPUT_NAMES,
+                                 self._reals.tolist() + self._integers.tolist()))
+
+
+#: The inputs in the order of the input array u (layout U_*); enable and direction as 1.0/0.0
+#: and ±1.0 once stored in it.
+_inputs = values_getter(("v_ref", "enable", "direction", "T_load"))

@@ -146,8 +146,10 @@ class SwashPlateLinkage(Model):
             float(self._noisy), self.daq_bits, self.daq_range, self.L_pot_neutral)
         self._u = work[stepping.W_INPUTS:stepping.W_INPUTS + stepping.N_INPUTS]
         self._reals = work[stepping.W_REALS:]
+        self._blades = self._reals[stepping.R_BLADES:]
         self._integers = np.zeros(len(stepping.INTEGER_OUTPUTS), dtype=np.int64)
         self._booleans = np.zeros(len(stepping.BOOLEAN_OUTPUTS), dtype=np.bool_)
+        self._steady_flags = self._booleans[:2]
         self._booleans[stepping.B_AT_LIMIT] = self.at_limit
         self._booleans[stepping.B_MEAS_VALID] = self.meas_valid
         self._cmd_key: tuple[float, float, float] | None = None
@@ -209,9 +211,13 @@ class SwashPlateLinkage(Model):
             self._auto_targets()
         self._draw_noise()
         flags = stepping.linkage_step(dt, self._work, self._integers, self._booleans)
-        if flags:
+        if flags & ~stepping.MOVED:
             self._sort_out(flags)
-        self._store_outputs()
+        if flags & stepping.MOVED:
+            self._store_outputs()
+        else:
+            self.__dict__.update(zip(stepping.STEADY_OUTPUT_NAMES, self._blades.tolist()
+                                     + self._steady_flags.tolist()))
 
     def _sort_out(self, flags: int) -> None:
         """Messages for a step's flags; the stall of a move the linkage cannot take."""

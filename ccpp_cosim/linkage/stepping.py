@@ -40,6 +40,10 @@ INTEGER_OUTPUTS = ("pulses_1", "pulses_2", "pulses_3")
 BOOLEAN_OUTPUTS = ("in_position", "at_limit", "meas_valid")
 OUTPUT_NAMES = REAL_OUTPUTS + INTEGER_OUTPUTS + BOOLEAN_OUTPUTS
 B_IN_POSITION, B_AT_LIMIT, B_MEAS_VALID = 0, 1, 2
+#: The outputs that can change in a step that moves no actuator and reads no noise: the blade
+#: angles (REAL_OUTPUTS[R_BLADES:]) and the first two flags.
+R_BLADES = 12
+STEADY_OUTPUT_NAMES = REAL_OUTPUTS[R_BLADES:] + BOOLEAN_OUTPUTS[:2]
 
 # The workspace (three entries per triple; a guess or reading is followed by its "known" flag).
 W_POSITIONS = 0        # actuator positions [pulse]
@@ -61,6 +65,7 @@ N_WORK = W_REALS + len(REAL_OUTPUTS)
 #: Flags of :func:`linkage_step`: bit j − 1 set when pulse_rate_j was saturated.
 BAD_INPUT = 1 << 3     # a negative pulse rate or a direction other than −1, 0, +1: nothing done
 STALLED = 1 << 4       # the move leaves the linkage's reach: the positions are moved, not published
+MOVED = 1 << 5         # an actuator moved or the pots are noisy: more than STEADY_OUTPUT_NAMES changed
 
 
 @njit(cache=True)
@@ -144,10 +149,10 @@ def linkage_step(dt: float, work: np.ndarray, integers: np.ndarray,
     for j in range(3):
         moved |= positions[j] != before[j]
     if moved and not solve_positions(work, positions):
-        return flags | STALLED
+        return flags | STALLED | MOVED
     booleans[B_AT_LIMIT] = stopped
     publish(work, integers, booleans)
-    return flags
+    return flags | MOVED if (moved or work[W_NOISY] != 0.0) else flags
 
 
 @njit(cache=True)
@@ -185,5 +190,5 @@ def publish(work: np.ndarray, integers: np.ndarray, booleans: np.ndarray) -> Non
         reals[6 + j] = work[W_MEASURED + j]
         reals[9 + j] = work[W_REACHED + j]
     for i in range(N_BLADES):
-        reals[12 + i] = blade_pitch(collective, cyclic1, cyclic2,
+        reals[R_BLADES + i] = blade_pitch(collective, cyclic1, cyclic2,
                                     blade_azimuth(shaft, i, N_BLADES))
