@@ -11,13 +11,16 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import operator
 import os
 import shutil
 import sys
 import tempfile
 from abc import ABC, abstractmethod
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -125,6 +128,36 @@ class Component(ABC):
             raise SimulationError(self.name, time, f"output is {float(values[bad])}", var.name)
 
 
+def _as_slice(slots: np.ndarray) -> slice | np.ndarray:
+    """``slots`` as a slice where they are consecutive (as outputs of one type are)."""
+    if len(slots) and np.array_equal(slots, np.arange(slots[0], slots[0] + len(slots))):
+        return slice(int(slots[0]), int(slots[0]) + len(slots))
+    return slots
+
+
+_CTYPES = {np.dtype(np.float64): ctypes.c_double, np.dtype(np.int32): ctypes.c_int32}
+
+
+def _picker(bus: np.ndarray, slots: np.ndarray) -> Callable[[], Any]:
+    """A function returning the values of ``bus`` at ``slots`` as Python floats/ints/strs."""
+    ctype = _CTYPES.get(bus.dtype)
+    if ctype is not None:  # a ctypes view's items are Python floats and ints, no array made
+        view = (ctype * len(bus)).from_buffer(bus)
+        if len(slots) == 1:
+            index = int(slots[0])
+            return lambda: (view[index],)
+        return partial(operator.itemgetter(*slots.tolist()), view)
+    return lambda: bus[slots].tolist()
+
+
+def _real_view(bus: np.ndarray, slots: np.ndarray) -> Any:
+    """A ctypes view of the consecutive Real slots ``slots`` of ``bus`` (None for other types)."""
+    where = _as_slice(slots)
+    if bus.dtype != np.float64 or not isinstance(where, slice):
+        return None
+    return (ctypes.c_double * (where.stop - where.start)).from_buffer(bus, where.start * 8)
+
+
 class ModelComponent(Component):
     """A :class:`ccpp_cosim.model.Model` stepped directly, without the FMI layer."""
 
@@ -167,25 +200,36 @@ class ModelComponent(Component):
         super().bind(binding, buses)
         # Model variables are plain instance attributes, so a batch of inputs is one dict
         # update and a batch of outputs one attrgetter call (a loop of setattr/getattr costs
-        # several times more, at every step). Bus values come out of tolist() as float/int;
-        # only the Boolean bus (int32) needs converting.
-        self._inputs = [(kind, [v.name for v in binding.input_vars[kind]],
-                         binding.input_slots[kind], kind == "Boolean") for kind in BUS_TYPES
-                        if binding.input_vars[kind]]
-        self._outputs = [(kind, values_getter(v.name for v in binding.output_vars[kind]),
-                          binding.output_slots[kind]) for kind in BUS_TYPES
-                         if binding.output_vars[kind]]
+        # several times more, at every step). Bus values come out as float/int; only the
+        # Boolean bus (int32) needs converting. A component's outputs of one type sit in
+        # consecutive slots: Real ones go in through a ctypes view of those slots (half the
+        # cost of numpy's conversion of a tuple), others as one numpy slice.
+        self._inputs = [(_picker(buses[kind], binding.input_slots[kind]),
+                         [v.name for v in binding.input_vars[kind]], kind == "Boolean")
+                        for kind in BUS_TYPES if binding.input_vars[kind]]
+        self._outputs = [(buses[kind], _as_slice(binding.output_slots[kind]),
+                          _real_view(buses[kind], binding.output_slots[kind]),
+                          values_getter(v.name for v in binding.output_vars[kind]))
+                         for kind in BUS_TYPES if binding.output_vars[kind]]
 
     def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None:
+        """Inputs from the buses bound (the same arrays as ``buses``)."""
         attributes = self.model.__dict__
-        for kind, names, slots, boolean in self._inputs:
-            values = buses[kind][slots].tolist()
+        for pick, names, boolean in self._inputs:
+            values = pick()
             attributes.update(zip(names, map(bool, values) if boolean else values))
 
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
+        """Outputs into the buses bound (the same arrays as ``buses``)."""
         model = self.model
-        for kind, getter, slots in self._outputs:
-            buses[kind][slots] = getter(model)
+        for bus, where, view, getter in self._outputs:
+            if view is None:
+                bus[where] = getter(model)
+                continue
+            try:
+                view[:] = getter(model)
+            except TypeError:  # not a number (None, a str): numpy's conversion, as before
+                bus[where] = getter(model)
 
     def do_step(self, time: float, step: float) -> None:
         try:

@@ -120,7 +120,7 @@ def load_stepper() -> Any:
     if _STEP is None and _REFUSED is None:
         try:
             step = ctypes.PyDLL(str(_compiled())).ccpp_step
-        except (OSError, RuntimeError) as error:
+        except Exception as error:  # whatever it is, the run goes on without the stepper
             _REFUSED = str(error)
             _log.warning("ccpp-cosim: no native stepper (%s): FMUs are stepped one call at a "
                          "time (same results, slower)", _REFUSED)

@@ -297,7 +297,13 @@ class Simulation:
         self._plain = [(c.write_inputs, c.do_step, c.read_outputs, rate_h,
                         c.name if converts else None)
                        for c, _, rate_h, converts in self._stepping]
+        self._h, self._t0, self._real = system.step, system.start_time, self.buses["Real"]
+        #: The components stepped by one native call each common step, per batch.
+        self.native_batches: list[tuple[str, ...]] = []
         self._plan = self._native_plan()
+        self._common = (self._run_plan if self._plan is not None else
+                        self._run_plain if self._single_rate and self.algorithm == "gauss-seidel"
+                        else None)
         self._events = list(system.events)
         self.ended: SimulationTerminated | None = None
         for spec in system.components:
@@ -332,17 +338,22 @@ class Simulation:
             return None
         plan: list[Callable[[float, float], SimulationTerminated | None]] = []
         members: list[tuple[FmuComponent, float, Any]] = []
+
+        def batch_members() -> None:
+            if members:
+                batch = NativeBatch(step, members, self.buses, jacobi)
+                plan.append(batch.run)
+                self.native_batches.append(tuple(c.name for c in batch.components))
+                members.clear()
+
         for (component, _, dt, converts), native in zip(self._stepping, batchable):
             if native:
                 assert isinstance(component, FmuComponent)
                 members.append((component, dt, self._converters.get(component.name)))
-                continue
-            if members:
-                plan.append(NativeBatch(step, members, self.buses, jacobi).run)
-                members = []
-            plan.append(self._python_step(component, dt, converts))
-        if members:
-            plan.append(NativeBatch(step, members, self.buses, jacobi).run)
+            else:
+                batch_members()
+                plan.append(self._python_step(component, dt, converts))
+        batch_members()
         return plan
 
     def _python_step(self, component: Component, dt: float, converts: bool
@@ -365,23 +376,51 @@ class Simulation:
         rate step when k is a multiple of it (their last step is cut at ``n_steps``, and the
         run's last step at the stop time). An FMU that asks to end the run is noted in
         ``ended``; the others finish the step."""
-        system = self.system
-        h, t0 = system.step, system.start_time
-        n_steps = self._n_steps if n_steps is None else n_steps
-        time = t0 + k * h
+        h = self._h
+        time = self._t0 + k * h
         events = self._events
+        if events and events[0].time <= time + 1e-9 * h:
+            self._apply_events(time)
+        if n_steps is None:
+            n_steps = self._n_steps
+        if self._common is not None and k + self._longest_rate < n_steps:
+            self._common(time, time + h)
+            reached = self._t0 + (k + 1) * h
+        else:
+            reached = self._general_step(k, n_steps, time)
+        if self._real.dot(self._zeros) != 0.0:  # NaN or inf somewhere (x · 0 is 0 for finite x)
+            self._check_finite(reached)
+        return reached
+
+    def _apply_events(self, time: float) -> None:
+        events, h = self._events, self._h
         while events and events[0].time <= time + 1e-9 * h:
             self._apply_event(events.pop(0), time)
-        last = k + 1 == n_steps
+
+    def _run_plan(self, time: float, after: float) -> None:
+        """The common step with FMUs batched natively (:meth:`_native_plan`)."""
+        for run in self._plan:
+            if (ended := run(time, after)) is not None:
+                self._note_end(ended)
+
+    def _run_plain(self, time: float, after: float) -> None:
+        """The common Gauss–Seidel step: every component, full length, one call at a time."""
         buses = self.buses
+        for write, do_step, read, dt, name in self._plain:
+            if name is not None:
+                self._convert_inputs(name)
+            write(buses, time)
+            if (ended := do_step(time, dt)) is not None:
+                self._note_end(ended)
+            read(buses, after)
+
+    def _general_step(self, k: int, n_steps: int, time: float) -> float:
+        """A step of Jacobi, of several rates or near the end (cut steps); the time reached."""
+        system, h, buses = self.system, self._h, self.buses
+        last = k + 1 == n_steps
         cut = self._cut if n_steps == self._n_steps else None
         near_end = k + self._longest_rate >= n_steps
-        if self._plan is not None and not near_end:  # the common step, FMUs batched natively
-            after = time + h
-            for run in self._plan:
-                if (ended := run(time, after)) is not None:
-                    self._note_end(ended)
-        elif self.algorithm == "jacobi":
+        if self.algorithm == "jacobi":
             active = [(component, self._length(k, rate, n_steps, time, cut) if near_end
                        else rate_h, converts)
                       for component, rate, rate_h, converts in self._stepping if k % rate == 0]
@@ -395,15 +434,6 @@ class Simulation:
             for component, rate, _, _ in self._stepping:
                 if (k + 1) % rate == 0 or last:
                     component.read_outputs(buses, time + h)
-        elif self._single_rate and not near_end:  # the common step: every component, full length
-            after = time + h
-            for write, do_step, read, dt, name in self._plain:
-                if name is not None:
-                    self._convert_inputs(name)
-                write(buses, time)
-                if (ended := do_step(time, dt)) is not None:
-                    self._note_end(ended)
-                read(buses, after)
         else:
             for component, rate, rate_h, converts in self._stepping:
                 if k % rate == 0:
@@ -415,11 +445,7 @@ class Simulation:
                         self._note_end(ended)
                 if (k + 1) % rate == 0 or last:
                     component.read_outputs(buses, time + h)
-        time = system.stop_time if (last and cut is not None) else t0 + (k + 1) * h
-        real = buses["Real"]
-        if real.dot(self._zeros) != 0.0:  # NaN or inf somewhere (x · 0 is 0 for finite x)
-            self._check_finite(time)
-        return time
+        return system.stop_time if (last and cut is not None) else self._t0 + (k + 1) * h
 
     def _length(self, k: int, rate: int, n_steps: int, time: float, cut: float | None) -> float:
         """A component's step near the end: cut at the last base step, or at the stop time."""
