@@ -8,10 +8,18 @@ Target for ours: <= 1.3x the hand-written loop.
 
 Three chained native C FMUs that do almost nothing (tests/native/native_counter.c, compiled
 here with gcc; 100 000 steps), where the master's own costs show:
-1. ccpp-cosim's master recording its three outputs at every step (CSV, and Parquet with pyarrow);
+1. ccpp-cosim's master recording its three outputs at every step (CSV, and Parquet with pyarrow),
+   with its native stepper (one call per step for the three FMUs), without it
+   (CCPP_COSIM_STEPPER=0: one ctypes call per set, doStep and get), and the master of commit
+   a22632a (before the stepper; in a process of its own, bench/baseline.py);
 2. the same master recording only the first and last rows (decimation = steps), for reference;
 3. a hand-written fmpy loop on raw ctypes calls that records nothing.
-Target: ours recording every step <= 1.1x the hand-written loop.
+Target (issue 15): ours recording every step <= 1.1x the hand-written loop.
+
+The master's own cost in process (issue 19): the default system (ccpp_cosim/systems/ccpp.toml)
+in process with every model's step replaced by nothing, so that what is left per 2 ms step is the
+exchange of inputs and outputs, events, finite checks and the stepping loop; a22632a's master
+against this one, each in a process of its own (CPU time per step, best of --repeat).
 
 Prints wall times and the ratios to the hand-written loops in wall and in CPU time (all of the
 process's threads: the writer thread counts), best of --repeat interleaved runs.
@@ -22,8 +30,11 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import json
+import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 import zipfile
@@ -34,8 +45,12 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from ccpp_cosim import systems
 from ccpp_cosim.build import build_fmu, fmu_source
 from ccpp_cosim.master import parse_system, run_system
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from baseline import BASE_COMMIT, base_tree, measure  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 WRAPPER = ROOT / "tests" / "fmus" / "lag" / "ccpp_test_lag_fmu.py"
@@ -138,6 +153,12 @@ def libcosim(fmu: Path, stop: float) -> tuple[float, float] | None:
     return time.perf_counter() - start, float(last)
 
 
+def load_default_step() -> float:
+    from ccpp_cosim.master import load_system
+
+    return load_system(Path(systems.__file__).parent / "ccpp.toml").step
+
+
 def native_fmu(folder: Path) -> Path:
     """tests/native/native_counter.c compiled and packed as an FMU."""
     library = folder / "native_counter.so"
@@ -169,9 +190,54 @@ def ours_native(fmu: Path, steps: int, decimation: int, out: Path) -> tuple[floa
     return wall, float(rows[-1].split(",")[-1])
 
 
+def without_stepper(run):
+    """``run`` with the master stepping FMUs one call at a time (CCPP_COSIM_STEPPER=0)."""
+    def wrapped():
+        os.environ["CCPP_COSIM_STEPPER"] = "0"
+        try:
+            return run()
+        finally:
+            del os.environ["CCPP_COSIM_STEPPER"]
+    return wrapped
+
+
+def native_worker(arguments: dict) -> tuple[float, float, float]:
+    """(wall, CPU, last value) of :func:`ours_native` in a process of its own, on the code its
+    PYTHONPATH points at."""
+    cpu = time.process_time()
+    wall, value = ours_native(Path(arguments["fmu"]), arguments["steps"], arguments["decimation"],
+                              Path(arguments["out"]))
+    return wall, time.process_time() - cpu, value
+
+
+def in_process_master_worker(arguments: dict) -> float:
+    """CPU microseconds per step of the default system in process with every model's step
+    replaced by nothing (the master's own cost), best of ``repeat`` rounds."""
+    from ccpp_cosim.master import Simulation, load_system
+
+    spec = load_system(Path(systems.__file__).parent / "ccpp.toml")
+    steps = arguments["steps"]
+    simulation = Simulation(spec.with_changes(stop_time=2 * steps * spec.step), mode="in-process")
+    simulation.initialize()
+    for component in simulation.components.values():
+        component.model.step = lambda t, dt: None
+    best = float("inf")
+    for _ in range(arguments["repeat"]):
+        start = time.process_time()
+        for k in range(steps):
+            simulation.advance(k)
+        best = min(best, (time.process_time() - start) / steps * 1e6)
+    simulation.close()
+    return best
+
+
+WORKERS = {"native": native_worker, "in-process-master": in_process_master_worker}
+
+
 def best_of(runs: dict, repeat: int) -> dict[str, tuple[float, float, float]]:
     """(wall, CPU, last value) of each, the fastest wall and CPU of ``repeat`` interleaved runs:
-    CPU time (of every thread of the process) is the steadier figure on a shared machine."""
+    CPU time (of every thread of the process) is the steadier figure on a shared machine. A run
+    in a process of its own returns its own (wall, CPU, value)."""
     best: dict[str, tuple[float, float, float]] = {}
     for _ in range(repeat):  # interleaved, best of N: the machine is shared and noisy
         for name, run in runs.items():
@@ -180,7 +246,10 @@ def best_of(runs: dict, repeat: int) -> dict[str, tuple[float, float, float]]:
             cpu = time.process_time() - cpu
             if measured is None:
                 continue
-            wall, value = measured
+            if len(measured) == 3:
+                wall, cpu, value = measured
+            else:
+                wall, value = measured
             if name in best:
                 wall, cpu = min(wall, best[name][0]), min(cpu, best[name][1])
             best[name] = (wall, cpu, value)
@@ -202,9 +271,27 @@ def main() -> None:
     parser.add_argument("--stop-time", type=float, default=10.0)
     parser.add_argument("--native-steps", type=int, default=100_000)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.worker:
+        print(json.dumps(WORKERS[args.worker[0]](json.loads(args.worker[1]))))
+        return
     steps = int(round(args.stop_time / STEP))
+    script = Path(__file__).resolve()
     with tempfile.TemporaryDirectory(prefix="ccpp_bench_") as tmp:
+        base = base_tree(Path(tmp) / "base")
+        per_step = {}
+        for _ in range(args.repeat):
+            for label, tree in ((f"master {BASE_COMMIT}", base), ("master now", ROOT)):
+                value = measure(tree, script, "in-process-master",
+                                {"steps": 20_000, "repeat": 3})
+                per_step[label] = min(value, per_step.get(label, value))
+        print(f"the default system in process, models' steps replaced by nothing: the master's "
+              f"own cost per {load_default_step() * 1e3:g} ms step (CPU, best of {args.repeat})")
+        for label, value in per_step.items():
+            print(f"  {label:40s} {value:6.2f} us/step")
+        old, new = per_step[f"master {BASE_COMMIT}"], per_step["master now"]
+        print(f"  {'old/new':40s} {old / new:6.2f}x")
         fmu = build_fmu(fmu_source(WRAPPER), Path(tmp))
         best = best_of({
             "hand-written fmpy loop": lambda: hand_written(fmu, "T", TIME_CONSTANTS, steps),
@@ -224,6 +311,11 @@ def main() -> None:
                 native, "gain", NATIVE_GAINS, n, record=False),
             "ccpp-cosim master, recording every step": lambda: ours_native(
                 native, n, 1, Path(tmp) / "native-every"),
+            "  the same, one call at a time": without_stepper(lambda: ours_native(
+                native, n, 1, Path(tmp) / "native-every")),
+            f"  the same, master {BASE_COMMIT}": lambda: measure(base, script, "native", {
+                "fmu": str(native), "steps": n, "decimation": 1,
+                "out": str(Path(tmp) / "native-base")}),
             "ccpp-cosim master, first and last rows": lambda: ours_native(
                 native, n, n, Path(tmp) / "native-ends")}, args.repeat)
         report(f"3 chained native C FMUs, {n} steps (best of {args.repeat}; target: recording "

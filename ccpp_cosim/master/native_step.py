@@ -10,10 +10,11 @@ and give bit-identical results. It works with any FMI 2.0 FMU fmpy loads: it cal
 functions fmpy found in the FMU's library.
 
 The stepper is compiled on first use into the temp dir (``ccpp_cosim-stepper/``, keyed by a
-hash of its source, compiler and headers) and loaded as a :class:`ctypes.PyDLL`: the GIL stays
-held through the batch, so a Python FMU's runtime takes it without waiting. Without a compiler
-(or with ``CCPP_COSIM_STEPPER=0``) the master steps FMUs one call at a time: the same results,
-slower, said in one logged line.
+hash of its source, compiler and headers) and called as fmpy calls an FMU, with the GIL
+released: an FMU whose own threads call back into Python (a logger) while its doStep waits for
+them works as under fmpy (holding the GIL through the batch measured no faster). Without a
+compiler (or with ``CCPP_COSIM_STEPPER=0``) the master steps FMUs one call at a time: the same
+results, slower, said in one logged line.
 
 A status worse than Warning stops the batch where it happened; the FMU and function are named
 exactly as on the Python path, and a Discard that asks to end the run is noted and the batch
@@ -119,7 +120,7 @@ def load_stepper() -> Any:
         return None
     if _STEP is None and _REFUSED is None:
         try:
-            step = ctypes.PyDLL(str(_compiled())).ccpp_step
+            step = ctypes.CDLL(str(_compiled())).ccpp_step
         except Exception as error:  # whatever it is, the run goes on without the stepper
             _REFUSED = str(error)
             _log.warning("ccpp-cosim: no native stepper (%s): FMUs are stepped one call at a "
