@@ -1,4 +1,5 @@
-"""Build the FMUs: each ``fmus/<name>/*_fmu.py`` wrapper becomes one FMI 2.0 co-simulation FMU.
+"""Build the FMUs: each ``fmus/<name>/*_fmu.py`` wrapper becomes one FMI 2.0 co-simulation FMU
+(or, ``fmi_version="3.0"``, one FMI 3.0 co-simulation FMU: :mod:`ccpp_cosim.export.fmi3`).
 
 pythonfmu packs the wrapper script; we add a clean copy of the ``ccpp_cosim`` package as project
 files (so each FMU carries the model code it runs), the FMU's README as its documentation, and we
@@ -182,11 +183,24 @@ def build_fmu(source: FmuSource, out_dir: Path, runtime: Runtime = "ccpp") -> Pa
     return fmu
 
 
+FMI_VERSIONS = ("2.0", "3.0")
+
+
 def build_all(out_dir: Path, names: list[str] | None = None,
-              root: Path = FMU_SOURCES, runtime: Runtime = "ccpp") -> list[Path]:
+              root: Path = FMU_SOURCES, runtime: Runtime = "ccpp",
+              fmi_version: str = "2.0") -> list[Path]:
+    """Build the named FMUs (all when none) into ``out_dir``: FMI 2.0 co-simulation FMUs, or
+    their FMI 3.0 builds (:func:`ccpp_cosim.export.fmi3.build_fmi3`), with the project's
+    runtime for that version unless ``runtime="pythonfmu"``."""
+    if fmi_version not in FMI_VERSIONS:
+        raise BuildError(f"FMI version {fmi_version!r}: known are {', '.join(FMI_VERSIONS)}")
     sources = discover(root)
     unknown = sorted(set(names or []) - set(sources))
     if unknown:
         raise BuildError(f"unknown FMU {', '.join(unknown)} (known: {', '.join(sources)})")
     selected = [sources[name] for name in (names or sources)]
+    if fmi_version == "3.0":
+        from ccpp_cosim.export.fmi3 import build_fmi3
+
+        return [build_fmi3(source, out_dir, runtime) for source in selected]
     return [build_fmu(source, out_dir, runtime) for source in selected]

@@ -2,10 +2,12 @@
 
 Each process simulates the given FMUs one after another with fmpy's ``simulate_fmu`` and then
 exits the ordinary way (no ``os._exit``): whatever the FMUs' native libraries do at exit shows
-in the exit status. Builds the default system's FMUs (or takes ``--fmu`` files) and runs
-``--processes`` of them, two at a time; prints the count of clean exits and every failure.
+in the exit status. Builds the default system's FMUs (FMI 2.0 or, ``--fmi-version 3.0``, the
+FMI 3.0 builds; or takes ``--fmu`` files) and runs ``--processes`` of them, two at a time; prints
+the count of clean exits and every failure.
 
-Usage: python scripts/fmpy_processes.py [--processes 100] [--runtime ccpp|pythonfmu] [--fmu F ...]
+Usage: python scripts/fmpy_processes.py [--processes 100] [--runtime ccpp|pythonfmu]
+                                        [--fmi-version 2.0|3.0] [--fmu F ...]
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 
 from ccpp_cosim.build import build_fmu, discover
 from ccpp_cosim.export import RUNTIMES
+from ccpp_cosim.export.fmi3 import build_fmi3
 
 CHILD = """
 import sys
@@ -44,16 +47,18 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--processes", type=int, default=100)
     parser.add_argument("--runtime", choices=RUNTIMES, default="ccpp")
+    parser.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0")
     parser.add_argument("--fmu", type=Path, nargs="*", default=[])
     args = parser.parse_args()
+    build = build_fmu if args.fmi_version == "2.0" else build_fmi3
     with tempfile.TemporaryDirectory(prefix="ccpp_processes_") as tmp:
         sources = discover()
-        fmus = args.fmu or [build_fmu(sources[name], Path(tmp), args.runtime)
+        fmus = args.fmu or [build(sources[name], Path(tmp), args.runtime)
                             for name in DEFAULT_FMUS]
         with concurrent.futures.ThreadPoolExecutor(2) as pool:
             codes = list(pool.map(lambda _: run_one(fmus), range(args.processes)))
     counts = collections.Counter(codes)
-    print(f"{args.processes} fmpy processes ({args.runtime} runtime, "
+    print(f"{args.processes} fmpy processes (FMI {args.fmi_version}, {args.runtime} runtime, "
           f"{', '.join(f.name for f in fmus)}): {counts.get(0, 0)} clean exits")
     for code, count in sorted(counts.items()):
         if code:

@@ -1,26 +1,29 @@
-"""FMI 3.0 builds (pythonfmu3) of every FMU: validated by fmpy and run by fmpy's FMI 3.0 host.
+"""FMI 3.0 builds (pythonfmu3, with the project's FMI 3.0 runtime) of every FMU: validated by fmpy
+and run by fmpy's FMI 3.0 host.
 
 Each FMU's outputs must equal its model class stepped directly in Python on the same
 communication points (the wrapper adds nothing), and the lag FMU its closed form
-``y = K·(1 − exp(−t/T))``.
+``y = K·(1 − exp(−t/T))``. Native hosts and abuse: tests/test_fmi3_runtime.py.
 """
 
 from __future__ import annotations
 
 import shutil
+import zipfile
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
 
 pytest.importorskip("pythonfmu3", reason="pythonfmu3 not installed (pip install pythonfmu3==0.3.4)")
 
-from fmpy import extract, read_model_description  # noqa: E402
+from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi3 import FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from ccpp_cosim.build import discover, fmu_source  # noqa: E402
-from ccpp_cosim.export.fmi3 import build_fmi3  # noqa: E402
+from robustness.fmi3 import built_fmi3  # noqa: E402
 
 LAG_WRAPPER = Path(__file__).resolve().parent / "fmus" / "lag" / "ccpp_test_lag_fmu.py"
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
@@ -41,9 +44,8 @@ SOURCES = {"lag": fmu_source(LAG_WRAPPER), **discover()}  # a broken discovery i
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    root = tmp_path_factory.mktemp("fmi3")
-    return {name: build_fmi3(source, root / name) for name, source in SOURCES.items()}
+def built():
+    return {name: built_fmi3(source) for name, source in SOURCES.items()}
 
 
 def run_fmu3(fmu: Path, dt: float, steps: int, start: dict[str, float]) -> dict[str, np.ndarray]:
@@ -97,7 +99,9 @@ def test_fmi3_fmu_validates_and_declares_the_models_variables(built, name):
     assert description.fmiVersion == "3.0"
     cosim = description.coSimulation
     assert cosim.modelIdentifier == SOURCES[name].model_identifier
-    assert cosim.canHandleVariableCommunicationStepSize and not cosim.canGetAndSetFMUstate
+    variable_step = SOURCES[name].model_class.step_sequence_invariant
+    assert cosim.canHandleVariableCommunicationStepSize == variable_step
+    assert not cosim.canGetAndSetFMUstate
     declared = {v.name: (v.type, v.causality, v.unit) for v in description.modelVariables}
     assert declared.pop("time") == ("Float64", "independent", "s")
     expected = {v.name: (FMI3_TYPES[v.type], v.causality, v.unit if v.type == "Real" else None)
@@ -122,6 +126,32 @@ def test_fmi3_fmu_runs_as_its_model(built, name):
                                    err_msg=signal)
     if start:  # a comparison of outputs at rest would prove little
         assert any(np.any(values != 0.0) for values in theirs.values())
+
+
+@pytest.mark.parametrize("name", list(SOURCES))
+def test_fmi3_fmu_carries_the_projects_runtime_and_computed_outputs(built, name):
+    """The loader and the project's runtime in binaries/x86_64-linux (pythonfmu3's binary gone),
+    outputs computed at initialisation declared so, each an InitialUnknown."""
+    identifier = SOURCES[name].model_identifier
+    with zipfile.ZipFile(built[name]) as archive:
+        linux = sorted(n for n in archive.namelist() if n.startswith("binaries/x86_64-linux/"))
+        description = ET.fromstring(archive.read("modelDescription.xml"))
+    assert linux == [f"binaries/x86_64-linux/{identifier}.runtime.so",
+                     f"binaries/x86_64-linux/{identifier}.so"]
+    outputs = [v for v in description.find("ModelVariables") if v.get("causality") == "output"]
+    assert outputs and all(v.get("initial") == "calculated" and v.get("start") is None
+                           for v in outputs)
+    structure = description.find("ModelStructure")
+    declared = [e.get("valueReference") for e in structure.iter("Output")]
+    unknowns = [e.get("valueReference") for e in structure.iter("InitialUnknown")]
+    assert declared == unknowns == [v.get("valueReference") for v in outputs]
+
+
+def test_fmi3_lag_simulated_by_fmpy_matches_closed_form(built):
+    result = simulate_fmu(str(built["lag"]), stop_time=0.3, step_size=0.01, output_interval=0.01,
+                          start_values={"u": 1.0, "K": 2.0, "T": 0.05})
+    np.testing.assert_allclose(result["y"], 2.0 * (1.0 - np.exp(-result["time"] / 0.05)),
+                               rtol=0, atol=1e-12)
 
 
 def test_fmi3_lag_matches_closed_form(built):

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import textwrap
 import urllib.parse
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -215,15 +216,18 @@ def init_refusal_cases(fmu: h.Unpacked) -> tuple[list[str], dict[str, list[str]]
 
 # --- the runs: every family of every FMU, two processes at a time ---------------------------------
 
-@pytest.fixture(scope="module")
-def runs(script_host, unpacked) -> dict[tuple[str, str], tuple[h.Run, dict]]:
+def run_families(host: Path, unpacked: dict[str, h.Unpacked], order: Callable | None = None
+                 ) -> dict[tuple[str, str], tuple[h.Run, dict]]:
+    """Every case family of every FMU through ``host``, two processes at a time; ``order``:
+    the out-of-order cases' builder (:func:`order_cases`, FMI 3.0 has its own)."""
+    order = order or order_cases
     jobs = {}
     for name, fmu in unpacked.items():
         if name == "lag":
             continue
         jobs[(name, "values")] = lambda fmu=fmu, name=name: value_cases(fmu, name)
         jobs[(name, "order")] = (lambda fmu=fmu: init_refusal_cases(fmu)) if name in NEEDS_RIG \
-            else (lambda fmu=fmu: order_cases(fmu))
+            else (lambda fmu=fmu: order(fmu))
     cycle_fmus = [n for n in unpacked if n not in NEEDS_RIG]
     jobs[("all", "cycles")] = lambda: (
         [*(unpacked[n].library_line(k) for k, n in enumerate(cycle_fmus)),
@@ -231,11 +235,16 @@ def runs(script_host, unpacked) -> dict[tuple[str, str], tuple[h.Run, dict]]:
 
     def run(job):
         lines, expected = job()
-        return h.run(script_host, lines, 300.0), expected
+        return h.run(host, lines, 300.0), expected
 
     with concurrent.futures.ThreadPoolExecutor(2) as pool:
         futures = {key: pool.submit(run, job) for key, job in jobs.items()}
         return {key: future.result() for key, future in futures.items()}
+
+
+@pytest.fixture(scope="module")
+def runs(script_host, unpacked) -> dict[tuple[str, str], tuple[h.Run, dict]]:
+    return run_families(script_host, unpacked)
 
 
 def _assert_clean(run: h.Run, what: str) -> None:
@@ -286,18 +295,19 @@ def test_calls_out_of_order_are_refused_with_a_message(runs, name):
     assert wrong == []
 
 
+def logged(run: h.Run, case: str) -> str:
+    """Every message logged during a case, joined."""
+    return " | ".join(text for call in run.cases[case].calls for _, _, text in call.logs)
+
+
 @pytest.mark.parametrize("name", sorted(set(PROJECT) - NEEDS_RIG))
 def test_messages_name_the_problem(runs, name):
     run, _ = runs[(name, "order")]
-
-    def logged(case: str) -> str:
-        return " | ".join(text for call in run.cases[case].calls for _, _, text in call.logs)
-
-    assert "max_communication_step" in logged("step_huge")
-    assert "fmi2ExitInitializationMode" in logged("exit_without_enter")
-    assert "GUID" in logged("wrong_guid")
-    assert "output" in logged("set_output")
-    assert "after initialisation" in logged("set_fixed_parameter_after_initialisation")
+    assert "max_communication_step" in logged(run, "step_huge")
+    assert "fmi2ExitInitializationMode" in logged(run, "exit_without_enter")
+    assert "GUID" in logged(run, "wrong_guid")
+    assert "output" in logged(run, "set_output")
+    assert "after initialisation" in logged(run, "set_fixed_parameter_after_initialisation")
     assert "status" in run.cases["step_huge"].calls[5].command
     terminated = run.cases["step_huge"].calls[5].values
     assert terminated[:2] == ["1", "0"]  # no rollback: after a refused step the slave asks to end

@@ -8,7 +8,9 @@ What an importing tool expects and pythonfmu does not write:
 - ``version``, ``license`` and a ``generationTool`` naming ccpp-cosim as well as PythonFMU;
 - ``ModelStructure/InitialUnknowns``: every output that is ``initial="calculated"`` or
   ``"approx"`` (computed in initialisation), as FMI 2.0 requires (dependencies not stated: on
-  everything).
+  everything); in FMI 3.0 descriptions (pythonfmu3's) one ``InitialUnknown`` per such output;
+- FMI 3.0: ``canHandleVariableCommunicationStepSize`` as the model says (pythonfmu3 0.3.4 writes
+  the value of its last common option there, whatever it was given).
 
 ``description_problems`` lists what is still missing (a variable without description, a Real
 without unit, no default experiment, no documentation entry point, a claim of state handling) so
@@ -51,11 +53,36 @@ def _initial_unknowns(root: ET.Element) -> None:
             ET.SubElement(unknowns, "Unknown", index=index)
 
 
-def complete_description(xml_text: bytes) -> bytes:
+def _fmi3_initial_unknowns(root: ET.Element) -> None:
+    """FMI 3.0: one ``InitialUnknown`` per output computed during initialisation, after the
+    ``Output`` (and derivative) elements, as the schema orders them."""
+    structure = root.find("ModelStructure")
+    if structure is None:
+        structure = ET.SubElement(root, "ModelStructure")
+    for old in structure.findall("InitialUnknown"):
+        structure.remove(old)
+    variables = root.find("ModelVariables")
+    computed = [v.get("valueReference") for v in (variables if variables is not None else ())
+                if v.get("causality") == "output"
+                and v.get("initial", "calculated") in ("calculated", "approx")]
+    later = [child for child in structure if child.tag == "EventIndicator"]
+    position = list(structure).index(later[0]) if later else len(structure)
+    for offset, vr in enumerate(computed):
+        structure.insert(position + offset, ET.Element("InitialUnknown", valueReference=vr))
+
+
+def complete_description(xml_text: bytes, variable_step: bool | None = None) -> bytes:
     """Add the dimensionless unit, the initial unknowns and the tool attributes to a model
-    description."""
+    description (FMI 2.0 or 3.0); ``variable_step``, if given, is written as
+    ``canHandleVariableCommunicationStepSize``."""
     root = ET.fromstring(xml_text)
-    _initial_unknowns(root)
+    if root.get("fmiVersion", "").startswith("3."):
+        _fmi3_initial_unknowns(root)
+    else:
+        _initial_unknowns(root)
+    cosim = root.find("CoSimulation")
+    if variable_step is not None and cosim is not None:
+        cosim.set("canHandleVariableCommunicationStepSize", str(bool(variable_step)).lower())
     dimensionless = [real for real in root.iter("Real")
                      if real.get("unit") is None and real.get("declaredType") is None]
     for real in dimensionless:

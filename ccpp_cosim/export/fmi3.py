@@ -5,11 +5,14 @@ FMI 3.0 FMU of its model class: a generated pythonfmu3 script whose slave subcla
 :class:`Fmi3ModelSlave`, plus a copy of the ``ccpp_cosim`` package and the FMU's README as
 documentation, exactly as the FMI 2.0 build carries them. The variables map one to one: Real →
 Float64 (with its unit, dimensionless ones ``"1"``, all defined in ``UnitDefinitions``), Integer →
-Int32, Boolean → Boolean, String → String; parameters are fixed or tunable with ``initial="exact"``;
-the independent variable ``time`` [s] that FMI 3.0 requires is added.
+Int32, Boolean → Boolean, String → String; parameters are fixed or tunable with ``initial="exact"``,
+outputs ``initial="calculated"`` (the models compute them in ``initialize``; each is an
+``InitialUnknown``); the independent variable ``time`` [s] that FMI 3.0 requires is added.
 
-These FMUs use pythonfmu3's own binary (no native loader): they run in Python hosts (fmpy) only,
-or in native hosts with libpython preloaded and ``PYTHONHOME`` set.
+The build then puts the project's FMI 3.0 runtime (``fmi3_runtime.c``) and the native loader in
+front of it in ``binaries/x86_64-linux/`` in place of pythonfmu3's binary, as the FMI 2.0 build
+does (:func:`ccpp_cosim.export.finish_fmu`): the FMUs load in native hosts too.
+``runtime="pythonfmu"`` keeps pythonfmu3's binary, for comparisons.
 """
 
 from __future__ import annotations
@@ -21,10 +24,12 @@ from typing import Any, ClassVar
 from pythonfmu3 import (Boolean, DefaultExperiment, Fmi3Causality, Fmi3Initial, Fmi3Slave,
                         Fmi3Status, Fmi3Variability, Float64, Int32, String, Unit)
 
+from ccpp_cosim.export import Runtime
 from ccpp_cosim.fmi_slave import ModelLifecycle
 from ccpp_cosim.model import Model, Variable
 
 _FMI3_CLASSES = {"Real": Float64, "Integer": Int32, "Boolean": Boolean, "String": String}
+_FMI3_BY_NAME = {cls.__name__: cls for cls in _FMI3_CLASSES.values()}
 
 
 def _fmi3_variable(var: Variable, model: Model) -> Any:
@@ -40,11 +45,11 @@ def _fmi3_variable(var: Variable, model: Model) -> Any:
         kwargs["variability"] = (Fmi3Variability.continuous if var.type == "Real"
                                  else Fmi3Variability.discrete)
         if var.causality == "output":
-            kwargs["initial"] = Fmi3Initial.exact
+            kwargs["initial"] = Fmi3Initial.calculated  # computed by initialize()
     if var.type == "Real":
         kwargs["unit"] = var.unit
     name = var.name
-    return _FMI3_CLASSES[var.type](name, start=var.start,
+    return _FMI3_CLASSES[var.type](name, start=None if var.causality == "output" else var.start,
                                    getter=lambda: getattr(model, name),
                                    setter=lambda value: setattr(model, name, value), **kwargs)
 
@@ -78,6 +83,7 @@ class Fmi3ModelSlave(ModelLifecycle, Fmi3Slave):
         self.default_experiment = DefaultExperiment(
             start_time=0.0, stop_time=cls.default_stop_time, step_size=cls.default_step)
         self._start_time = self.time = 0.0
+        self._names: dict[str, dict[int, str]] = {kind: {} for kind in _FMI3_CLASSES.values()}
         self.register_units([_unit(unit) for unit in
                              sorted({"s"} | {v.unit for v in cls.variables if v.type == "Real"})])
         # FMI 3.0 requires exactly one independent variable
@@ -86,7 +92,18 @@ class Fmi3ModelSlave(ModelLifecycle, Fmi3Slave):
                                        description="simulation time [s]",
                                        getter=lambda: self.time))
         for var in cls.variables:
-            self.register_variable(_fmi3_variable(var, self.model))
+            fmi_var = _fmi3_variable(var, self.model)
+            self.register_variable(fmi_var)
+            self._names[type(fmi_var)][fmi_var.value_reference] = var.name
+
+    def _ccpp_batch(self, kind: str, vrs: list[int]) -> tuple[dict[str, Any], tuple[str, ...]] | None:
+        """For the project's FMI runtime (ccpp_cosim/export/runtime_core.c): the model's dict
+        and attribute names of these variables, so that it reads and writes them without a
+        Python call; None where that does not hold (Strings, the slave's own ``time``)."""
+        by_reference = self._names.get(_FMI3_BY_NAME.get(kind), {})
+        if kind == "String" or not all(vr in by_reference for vr in vrs):
+            return None
+        return self.model.__dict__, tuple(by_reference[vr] for vr in vrs)
 
     def setup_experiment(self, start_time: float) -> None:
         self._start_time = self.time = start_time
@@ -123,12 +140,14 @@ def fmi3_script(source: Any, folder: Path) -> tuple[Path, list[Path]]:
     return script, extra
 
 
-def build_fmi3(source: Any, out_dir: Path) -> Path:
+def build_fmi3(source: Any, out_dir: Path, runtime: Runtime = "ccpp") -> Path:
     """Build the FMI 3.0 FMU of one wrapper (:class:`ccpp_cosim.build.FmuSource`) into
-    ``out_dir``; the model identifier is the FMI 2.0 one."""
+    ``out_dir``; the model identifier is the FMI 2.0 one. ``runtime``: the project's FMI 3.0
+    runtime (``"ccpp"``) or pythonfmu3's binary (``"pythonfmu"``)."""
     from pythonfmu3 import FmuBuilder
 
     from ccpp_cosim.build import BuildError, _copy_package, _documentation
+    from ccpp_cosim.export import finish_fmu
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -139,8 +158,8 @@ def build_fmi3(source: Any, out_dir: Path) -> Path:
         documentation = _documentation(source, folder)
         try:
             fmu = FmuBuilder.build_FMU(script, dest=out_dir, project_files=[package, *extra],
-                                       documentation_folder=documentation,
-                                       canHandleVariableCommunicationStepSize=True)
+                                       documentation_folder=documentation)
         except Exception as error:
             raise BuildError(f"{source.script}: pythonfmu3 build failed: {error}") from error
-    return Path(fmu)
+    return finish_fmu(Path(fmu), source.model_identifier, runtime=runtime,
+                      variable_step=source.model_class.step_sequence_invariant)

@@ -15,7 +15,9 @@
  *      version, which is checked here) or pythonfmu's binary, renamed (then this loader starts
  *      the interpreter and works around that binary's reference-count bug).
  *
- * The build writes loader_config.h with the recorded defaults (see native_loader.py).
+ * Steps 1 and 3's finding and opening are loader_core.c, shared with the FMI 3.0 loader
+ * (loader3.c).  The build writes loader_config.h with the recorded defaults (see
+ * native_loader.py).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -28,16 +30,11 @@
 #include <wchar.h>
 
 #include "fmi2Functions.h"
-/* CCPP_LIBPYTHON, CCPP_LIBPYTHON_SONAME, CCPP_PYTHON, CCPP_REAL_BINARY, CCPP_OWN_RUNTIME,
- * CCPP_PYTHON_VERSION: */
-#include "loader_config.h"
-
-#define LOADER_TAG "ccpp-cosim native loader"
+#include "loader_core.h"
 
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 static int loaded = 0;
-static char load_error[4096];
-static void *python = NULL;      /* handle for the Python C API (RTLD_DEFAULT: the process's own) */
+#define python loader_python
 static char slave_module[256];   /* the module pythonfmu imports, from resources/slavemodule.txt */
 
 static struct {
@@ -75,50 +72,6 @@ static struct {
     fmi2GetStringStatusTYPE *GetStringStatus;
 } real;
 
-static void fail(const char *format, ...) {
-    va_list args;
-    va_start(args, format);
-    vsnprintf(load_error, sizeof load_error, format, args);
-    va_end(args);
-}
-
-static const char *env_or(const char *name, const char *fallback) {
-    const char *value = getenv(name);
-    return (value != NULL && value[0] != '\0') ? value : fallback;
-}
-
-/* The libpython to use: the process's own, or one loaded here.  Sets *handle; 0 on failure.
- * (RTLD_DEFAULT, the handle of the process's own symbols, is a null pointer.) */
-static int find_python(void **handle_out) {
-    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL) {
-        *handle_out = RTLD_DEFAULT; /* Python is in the process already: use it, any version */
-        return 1;
-    }
-    const int flags = RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE;
-    const char *override = getenv("CCPP_COSIM_LIBPYTHON");
-    if (override != NULL && override[0] != '\0') {
-        *handle_out = dlopen(override, flags);
-        if (*handle_out == NULL) {
-            fail("cannot load CCPP_COSIM_LIBPYTHON=%s: %s", override, dlerror());
-        }
-        return *handle_out != NULL;
-    }
-    *handle_out = dlopen(CCPP_LIBPYTHON, flags);
-    if (*handle_out != NULL) {
-        return 1;
-    }
-    char first_error[1024];
-    snprintf(first_error, sizeof first_error, "%s", dlerror());
-    *handle_out = dlopen(CCPP_LIBPYTHON_SONAME, flags);
-    if (*handle_out == NULL) {
-        fail("no libpython: %s; %s. Install the Python the FMU was built with, or set "
-             "CCPP_COSIM_LIBPYTHON to the path of a %s and CCPP_COSIM_PYTHON to the python "
-             "executable whose packages the FMU should use",
-             first_error, dlerror(), CCPP_LIBPYTHON_SONAME);
-    }
-    return *handle_out != NULL;
-}
-
 static void *main_thread_state = NULL; /* saved when this loader started Python */
 
 /* At exit, finalise the interpreter this loader started, before the libraries' destructors run:
@@ -139,13 +92,14 @@ static int start_python(void) {
     void (*initialize_ex)(int) = (void (*)(int))dlsym(python, "Py_InitializeEx");
     void *(*save_thread)(void) = (void *(*)(void))dlsym(python, "PyEval_SaveThread");
     if (is_initialized == NULL || initialize_ex == NULL || save_thread == NULL) {
-        fail("the loaded libpython lacks Py_IsInitialized/Py_InitializeEx/PyEval_SaveThread");
+        loader_fail("the loaded libpython lacks Py_IsInitialized/Py_InitializeEx/"
+                    "PyEval_SaveThread");
         return 0;
     }
     if (is_initialized()) {
         return 1; /* a host that runs Python itself: leave it alone */
     }
-    const char *executable = env_or("CCPP_COSIM_PYTHON", CCPP_PYTHON);
+    const char *executable = loader_env_or("CCPP_COSIM_PYTHON", CCPP_PYTHON);
     void (*set_program_name)(const wchar_t *) =
         (void (*)(const wchar_t *))dlsym(python, "Py_SetProgramName");
     wchar_t *(*decode_locale)(const char *, size_t *) =
@@ -244,25 +198,15 @@ static void reference_for_pythonfmu(void) {
 }
 
 static int load_real_binary(void) {
-    Dl_info self;
-    if (dladdr((void *)&load_real_binary, &self) == 0 || self.dli_fname == NULL) {
-        fail("cannot locate the loader's own file");
-        return 0;
-    }
     char path[4096], directory[4096];
-    const char *slash = strrchr(self.dli_fname, '/');
-    snprintf(directory, sizeof directory, "%.*s", slash ? (int)(slash - self.dli_fname) : 1,
-             slash ? self.dli_fname : ".");
-    read_slave_module(directory);
-    snprintf(path, sizeof path, "%s/%s", directory, CCPP_REAL_BINARY);
-    void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    void *handle = loader_open_runtime(directory, sizeof directory, path, sizeof path);
     if (handle == NULL) {
-        fail("cannot load the FMU's runtime %s: %s", path, dlerror());
         return 0;
     }
+    read_slave_module(directory);
 #define RESOLVE(name)                                                                  \
     if ((*(void **)&real.name = dlsym(handle, "fmi2" #name)) == NULL) {                \
-        fail("%s does not export fmi2" #name, path);                                   \
+        loader_fail("%s does not export fmi2" #name, path);                            \
         return 0;                                                                      \
     }
     RESOLVE(SetDebugLogging) RESOLVE(Instantiate) RESOLVE(FreeInstance)
@@ -280,26 +224,8 @@ static int load_real_binary(void) {
     return 1;
 }
 
-/* The own runtime is compiled against one Python version's headers: refuse another. */
-static int same_python_version(void) {
-    if (!CCPP_OWN_RUNTIME) {
-        return 1;
-    }
-    const char *(*get_version)(void) = (const char *(*)(void))dlsym(python, "Py_GetVersion");
-    const char *version = get_version != NULL ? get_version() : "unknown";
-    size_t n = strlen(CCPP_PYTHON_VERSION);
-    if (strncmp(version, CCPP_PYTHON_VERSION, n) == 0 && version[n] == '.') {
-        return 1;
-    }
-    fail("the FMU was built for Python %s, this process runs Python %.20s: rebuild the FMU "
-         "with that Python, or run the host without its own Python", CCPP_PYTHON_VERSION,
-         version);
-    return 0;
-}
-
 static void load(void) {
-    loaded = find_python(&python) && same_python_version() &&
-             (CCPP_OWN_RUNTIME || start_python()) && load_real_binary();
+    loaded = loader_find_python() && (CCPP_OWN_RUNTIME || start_python()) && load_real_binary();
 }
 
 static int ensure_loaded(void) {
@@ -316,10 +242,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                               fmi2Boolean loggingOn) {
     if (!ensure_loaded()) {
-        fprintf(stderr, "%s: %s\n", LOADER_TAG, load_error);
+        fprintf(stderr, "%s: %s\n", LOADER_TAG, loader_error);
         if (functions != NULL && functions->logger != NULL) {
             functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
-                              "logStatusError", "%s: %s", LOADER_TAG, load_error);
+                              "logStatusError", "%s: %s", LOADER_TAG, loader_error);
         }
         return NULL;
     }

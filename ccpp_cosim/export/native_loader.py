@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -29,7 +30,9 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-LOADER_SOURCE = Path(__file__).with_name("loader.c")
+LOADER_SOURCES = {"2.0": Path(__file__).with_name("loader.c"),
+                  "3.0": Path(__file__).with_name("loader3.c")}
+LOADER_CORE = Path(__file__).with_name("loader_core.c")
 REAL_BINARY_SUFFIX = ".pythonfmu.so"
 RUNTIME_SUFFIX = ".runtime.so"
 
@@ -69,13 +72,55 @@ def building_python() -> PythonRecord:
 
 
 def find_fmi_headers() -> Path:
-    """The FMI 2.0 headers that fmpy ships (``fmpy/c-code``)."""
+    """The FMI 2.0 and 3.0 headers that fmpy ships (``fmpy/c-code``)."""
     import fmpy
 
     headers = Path(fmpy.__file__).parent / "c-code"
-    if not (headers / "fmi2Functions.h").is_file():
-        raise NativeLoaderError(f"FMI 2.0 headers not found in {headers}")
+    for name in ("fmi2Functions.h", "fmi3Functions.h", "fmi3FunctionTypes.h"):
+        if not (headers / name).is_file():
+            raise NativeLoaderError(f"FMI header {name} not found in {headers}")
     return headers
+
+
+_FUNCTION_TYPE = re.compile(r"typedef\s+(?P<result>[\w*\s]+?)\s*(?P<name>fmi3\w+)TYPE\s*"
+                            r"\((?P<parameters>[^;]*)\)\s*;")
+
+
+def fmi3_forwarding(function_types: str) -> str:
+    """``loader3_forward.h``: for every function type of ``fmi3FunctionTypes.h`` (but
+    fmi3GetVersion, which the loader answers), the runtime's function pointer, its lookup in
+    ``resolve_all`` and the exported function that forwards to it once the runtime is loaded
+    (a status function answers fmi3Error without one, an instantiation NULL with the reason
+    logged, fmi3FreeInstance nothing)."""
+    pointers, lookups, functions = [], [], []
+    for match in _FUNCTION_TYPE.finditer(function_types):
+        name, result = match["name"], " ".join(match["result"].split())
+        if name == "fmi3GetVersion":
+            continue
+        parameters = " ".join(match["parameters"].split())
+        arguments = ", ".join(re.sub(r"\W", "", p.split()[-1].split("[")[0])
+                              for p in parameters.split(","))
+        call = f"real_{name}({arguments})"
+        if result == "fmi3Status":
+            body = f"return ensure_loaded() ? {call} : fmi3Error;"
+        elif result == "fmi3Instance":
+            body = (f"if (!ensure_loaded()) {{\n        load_failed(instanceName, "
+                    f"instanceEnvironment, logMessage);\n        return NULL;\n    }}\n"
+                    f"    return {call};")
+        elif result == "void" and arguments == "instance":
+            body = f"if (instance != NULL && ensure_loaded()) {call};"
+        else:
+            raise NativeLoaderError(f"{name}: no forwarding rule for a function returning "
+                                    f"{result}")
+        pointers.append(f"static {name}TYPE *real_{name};")
+        lookups.append(f"resolve(handle, (void **)&real_{name}, \"{name}\")")
+        functions.append(f"{result} {name}({parameters}) {{\n    {body}\n}}\n")
+    if len(pointers) < 60:
+        raise NativeLoaderError(f"only {len(pointers)} FMI 3.0 functions found in the headers")
+    return "\n".join([*pointers, "",
+                      "static int resolve_all(void *handle) {",
+                      "    return " + " &&\n           ".join(lookups) + ";", "}", "",
+                      *functions])
 
 
 def find_compiler() -> str | None:
@@ -99,45 +144,80 @@ def loader_config(real_binary: str, python: PythonRecord, own_runtime: bool = Fa
 
 
 def compile_loader(model_identifier: str, out: Path, python: PythonRecord | None = None,
-                   compiler: str | None = None, own_runtime: bool = False) -> Path:
+                   compiler: str | None = None, own_runtime: bool = False,
+                   fmi_version: str = "2.0") -> Path:
     """Compile the loader for one FMU into the shared library ``out``: in front of the
-    project's runtime (``own_runtime``) or of pythonfmu's binary."""
+    project's runtime (``own_runtime``; always for FMI 3.0) or of pythonfmu's binary."""
     compiler = compiler or find_compiler()
     if compiler is None:
         raise NativeLoaderError("no C compiler (gcc/cc, or $CC)")
+    if fmi_version not in LOADER_SOURCES or (fmi_version == "3.0" and not own_runtime):
+        raise NativeLoaderError(f"no native loader for FMI {fmi_version} "
+                                f"{'' if own_runtime else 'without the project runtime'}")
     python = python or building_python()
+    headers = find_fmi_headers()
     with tempfile.TemporaryDirectory(prefix="ccpp_loader_") as tmp:
         config = Path(tmp) / "loader_config.h"
         suffix = RUNTIME_SUFFIX if own_runtime else REAL_BINARY_SUFFIX
         config.write_text(loader_config(model_identifier + suffix, python, own_runtime),
                           encoding="utf-8")
+        if fmi_version == "3.0":
+            types = (headers / "fmi3FunctionTypes.h").read_text(encoding="utf-8")
+            (Path(tmp) / "loader3_forward.h").write_text(fmi3_forwarding(types),
+                                                         encoding="utf-8")
         command = [compiler, "-shared", "-fPIC", "-O2", "-std=gnu11", "-Wall",
                    "-fvisibility=hidden", "-Wl,-Bsymbolic", "-Wl,-z,nodelete",
-                   f"-I{tmp}", f"-I{find_fmi_headers()}",
-                   "-o", str(out), str(LOADER_SOURCE), "-ldl", "-lpthread"]
+                   f"-I{tmp}", f"-I{headers}", "-o", str(out),
+                   str(LOADER_SOURCES[fmi_version]), str(LOADER_CORE), "-ldl", "-lpthread"]
         result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         raise NativeLoaderError(f"{' '.join(command)} failed:\n{result.stderr}")
     return out
 
 
-def linux_binary_names(model_identifier: str) -> tuple[str, str]:
+LINUX_PLATFORMS = {"2.0": "linux64", "3.0": "x86_64-linux"}  # binaries/<platform>/
+
+
+def fmu_libraries_without_runtime(maps: str | None = None) -> list[str]:
+    """FMU binaries mapped into this process (``…/binaries/<platform>/*.so``, per
+    ``/proc/self/maps`` or ``maps``) that are not the project's loader and runtime: pythonfmu's
+    or pythonfmu3's binary, renamed or not, or another FMU's. Only those can corrupt the heap at
+    exit (pythonfmu's finaliser runs after its own static destructors); the project's runtime
+    never finalises Python and frees nothing at exit."""
+    if maps is None:
+        try:
+            with open("/proc/self/maps", encoding="utf-8", errors="replace") as file:
+                maps = file.read()
+        except OSError:
+            return ["(no /proc/self/maps)"]
+    mapped = set()
+    for line in maps.splitlines():
+        fields = line.split(maxsplit=5)
+        path = fields[5].strip().removesuffix(" (deleted)") if len(fields) == 6 else ""
+        if "/binaries/" in path and path.endswith(".so"):
+            mapped.add(path)
+    ours = {path.removesuffix(RUNTIME_SUFFIX) for path in mapped if path.endswith(RUNTIME_SUFFIX)}
+    return sorted(path for path in mapped
+                  if not path.endswith(RUNTIME_SUFFIX) and path.removesuffix(".so") not in ours)
+
+
+def linux_binary_names(model_identifier: str, fmi_version: str = "2.0") -> tuple[str, str]:
     """Archive names of the loader and of the renamed pythonfmu binary."""
-    base = f"binaries/linux64/{model_identifier}"
+    base = f"binaries/{LINUX_PLATFORMS[fmi_version]}/{model_identifier}"
     return base + ".so", base + REAL_BINARY_SUFFIX
 
 
 def with_native_loader(entries: list[tuple[zipfile.ZipInfo, bytes]], model_identifier: str,
-                       python: PythonRecord | None = None, runtime: bytes | None = None
-                       ) -> list[tuple[zipfile.ZipInfo, bytes]]:
-    """FMU archive entries with the loader in place of pythonfmu's linux64 binary, and behind it
-    ``runtime`` (the compiled project runtime; pythonfmu's binary is dropped) or, without one,
-    pythonfmu's binary renamed.
+                       python: PythonRecord | None = None, runtime: bytes | None = None,
+                       fmi_version: str = "2.0") -> list[tuple[zipfile.ZipInfo, bytes]]:
+    """FMU archive entries with the loader in place of pythonfmu's (pythonfmu3's) Linux binary,
+    and behind it ``runtime`` (the compiled project runtime; pythonfmu's binary is dropped) or,
+    without one (FMI 2.0 only), pythonfmu's binary renamed.
 
     Without a compiler the entries come back unchanged, with a warning: the FMU then loads only in
     Python hosts, or with libpython preloaded.
     """
-    loader_name, real_name = linux_binary_names(model_identifier)
+    loader_name, real_name = linux_binary_names(model_identifier, fmi_version)
     runtime_name = loader_name[:-3] + RUNTIME_SUFFIX
     names = {info.filename for info, _ in entries}
     if loader_name not in names or real_name in names or runtime_name in names:
@@ -149,7 +229,7 @@ def with_native_loader(entries: list[tuple[zipfile.ZipInfo, bytes]], model_ident
         return entries
     with tempfile.TemporaryDirectory(prefix="ccpp_loader_") as tmp:
         out = compile_loader(model_identifier, Path(tmp) / "loader.so", python,
-                             own_runtime=runtime is not None)
+                             own_runtime=runtime is not None, fmi_version=fmi_version)
         loader = out.read_bytes()
     result = []
     for info, data in entries:

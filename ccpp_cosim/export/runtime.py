@@ -1,10 +1,12 @@
-"""Compiling the project's FMI 2.0 runtime (``fmi2_runtime.c``) for one FMU.
+"""Compiling the project's FMI runtime for one FMU: ``fmi2_runtime.c`` or ``fmi3_runtime.c``, each
+with ``runtime_core.c``, what both share.
 
 Everything the runtime checks without asking Python is compiled in from the FMU's final
-``modelDescription.xml``: the GUID, and per value reference the variable's type, name, and whether
-it may be set before and after initialisation (FMI 2.0, section 2.2.7: before, any variable with
-``initial`` exact or approx and every input; after, inputs and tunable parameters only; never
-constants, calculated parameters, outputs or the independent variable). The Python half
+``modelDescription.xml``: the GUID (FMI 3.0: the instantiation token), and per value reference the
+variable's type, name, and whether it may be set before and after initialisation (FMI 2.0,
+section 2.2.7; FMI 3.0, section 2.3.x, the same rules: before, any variable with ``initial`` exact
+or approx and every input; after, inputs and tunable parameters only; never constants,
+calculated parameters, outputs or the independent variable). The Python half
 (``runtime_boot.py``) is compiled in as text, so the runtime needs nothing installed but Python.
 """
 
@@ -14,6 +16,7 @@ import hashlib
 import subprocess
 import tempfile
 from dataclasses import dataclass
+from collections.abc import Iterator
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
@@ -21,9 +24,14 @@ from ccpp_cosim.export.native_loader import (RUNTIME_SUFFIX, NativeLoaderError, 
                                              building_python, find_compiler, find_fmi_headers)
 from ccpp_cosim.fmi_slave import RUNTIME_NAMESPACE_PREFIX
 
-RUNTIME_SOURCE = Path(__file__).with_name("fmi2_runtime.c")
-BOOT_SOURCE = Path(__file__).with_name("runtime_boot.py")
-KINDS = ("Real", "Integer", "Boolean", "String")
+HERE = Path(__file__).parent
+RUNTIME_SOURCES = {"2.0": HERE / "fmi2_runtime.c", "3.0": HERE / "fmi3_runtime.c"}
+CORE_SOURCE = HERE / "runtime_core.c"
+BOOT_SOURCE = HERE / "runtime_boot.py"
+# The variable kinds of each version's runtime, in the order of its C tables (VARS[].kind).
+KINDS = {"2.0": ("Real", "Integer", "Boolean", "String"),
+         "3.0": ("Float64", "Int32", "Int64", "UInt64", "Boolean", "String")}
+_FMI3_ALIASES = {"Enumeration": "Int64"}  # pythonfmu3 gets and sets enumerations as Int64
 
 # FMI 2.0 table 2.2.7: the default ``initial`` of a causality/variability pair.
 _DEFAULT_INITIAL = {("parameter", "fixed"): "exact", ("parameter", "tunable"): "exact",
@@ -53,19 +61,51 @@ def _what(causality: str, variability: str) -> str:
                 causality, f"of causality {causality}")
 
 
+def fmi_version(root: ET.Element) -> str:
+    """``"2.0"`` or ``"3.0"``: the model description's standard, as the runtime sources name it."""
+    version = root.get("fmiVersion", "")
+    if version.startswith("3."):
+        return "3.0"
+    if version.startswith("2."):
+        return "2.0"
+    raise NativeLoaderError(f"fmiVersion {version!r}: the project's runtime is for FMI 2.0 and 3.0")
+
+
+def _typed_variables(root: ET.Element) -> Iterator[tuple[ET.Element, str | None]]:
+    """Each variable's element (its attributes) and its kind for the runtime (None: not one the
+    runtime handles)."""
+    if fmi_version(root) == "2.0":
+        for scalar in root.iter("ScalarVariable"):
+            tag = next((child.tag for child in scalar
+                        if child.tag in KINDS["2.0"] + ("Enumeration",)), None)
+            yield scalar, "Integer" if tag == "Enumeration" else tag
+        return
+    variables = root.find("ModelVariables")
+    for variable in variables if variables is not None else ():
+        if variable.find("Dimension") is not None:
+            raise NativeLoaderError(f"variable {variable.get('name')} is an array: the "
+                                    "project's FMI 3.0 runtime exchanges scalars only")
+        kind = _FMI3_ALIASES.get(variable.tag, variable.tag)
+        if kind not in KINDS["3.0"]:
+            raise NativeLoaderError(f"variable {variable.get('name')} is of type "
+                                    f"{variable.tag}, which the project's FMI 3.0 runtime does "
+                                    "not exchange")
+        yield variable, kind
+
+
 def variable_rules(xml_text: bytes) -> list[VariableRule]:
-    """The rules for every scalar variable of a model description."""
+    """The rules for every variable of a model description (FMI 2.0 or 3.0)."""
     rules = []
-    for scalar in ET.fromstring(xml_text).iter("ScalarVariable"):
-        kind = next((child.tag for child in scalar if child.tag in KINDS + ("Enumeration",)),
-                    None)
+    for element, kind in _typed_variables(ET.fromstring(xml_text)):
         if kind is None:
             continue
-        kind = "Integer" if kind == "Enumeration" else kind
-        causality = scalar.get("causality", "local")
-        variability = scalar.get("variability", "continuous")
-        initial = scalar.get("initial") or _DEFAULT_INITIAL.get((causality, variability),
-                                                                "calculated")
+        causality = element.get("causality", "local")
+        variability = element.get("variability") or (
+            "continuous" if kind in ("Real", "Float64") else "discrete")
+        if causality == "structuralParameter":
+            causality = "parameter"
+        initial = element.get("initial") or _DEFAULT_INITIAL.get((causality, variability),
+                                                                 "calculated")
         if causality in ("input", "independent"):
             initial = "none"
         settable_initially = variability != "constant" and (
@@ -74,8 +114,8 @@ def variable_rules(xml_text: bytes) -> list[VariableRule]:
                                                            "independent")))
         settable_stepping = causality == "input" or (causality == "parameter"
                                                      and variability == "tunable")
-        rules.append(VariableRule(int(scalar.get("valueReference", "-1")),
-                                  scalar.get("name", "?"), kind, settable_initially,
+        rules.append(VariableRule(int(element.get("valueReference", "-1")),
+                                  element.get("name", "?"), kind, settable_initially,
                                   settable_stepping, _what(causality, variability)))
     return rules
 
@@ -121,10 +161,13 @@ def module_namespaces(files: dict[str, bytes]) -> str:
 def runtime_header(xml_text: bytes, python: PythonRecord, namespaces: str) -> str:
     """``runtime_model.h``: the FMU's identity, variable tables, log categories and boot code."""
     root = ET.fromstring(xml_text)
+    version = fmi_version(root)
     cosim = root.find("CoSimulation")
     identifier = cosim.get("modelIdentifier") if cosim is not None else None
-    if not identifier or not root.get("guid"):
-        raise NativeLoaderError("the model description has no guid or co-simulation identifier")
+    token = root.get("guid" if version == "2.0" else "instantiationToken")
+    if not identifier or not token:
+        raise NativeLoaderError("the model description has no guid (instantiationToken) or "
+                                "co-simulation identifier")
     rules = variable_rules(xml_text)
     if any(rule.value_reference < 0 for rule in rules):
         raise NativeLoaderError("a variable without valueReference")
@@ -136,7 +179,7 @@ def runtime_header(xml_text: bytes, python: PythonRecord, namespaces: str) -> st
     for vr in range(size):
         rule = by_reference.get(vr)
         rows.append("{0, 0, 0, 0, NULL, NULL}" if rule is None else
-                    f"{{1, {KINDS.index(rule.kind)}, {int(rule.settable_initially)}, "
+                    f"{{1, {KINDS[version].index(rule.kind)}, {int(rule.settable_initially)}, "
                     f"{int(rule.settable_stepping)}, {c_string(rule.name)}, "
                     f"{c_string(rule.what)}}}")
     categories = [c.get("name", "") for c in root.iter("Category")] or ["logAll"]
@@ -145,7 +188,7 @@ def runtime_header(xml_text: bytes, python: PythonRecord, namespaces: str) -> st
         "    unsigned char present, kind, settable_initially, settable_stepping;",
         "    const char *name, *what;",
         "} var_info;",
-        f"#define MODEL_GUID {c_string(root.get('guid'))}",
+        f"#define MODEL_GUID {c_string(token)}",
         f"#define MODEL_IDENTIFIER {c_string(identifier)}",
         f"#define RUNTIME_PYTHON {c_string(python.executable)}",
         f"#define RUNTIME_NAMESPACES {c_string(namespaces)}",
@@ -164,8 +207,8 @@ def runtime_header(xml_text: bytes, python: PythonRecord, namespaces: str) -> st
 
 def compile_runtime(xml_text: bytes, namespaces: str, out: Path,
                     python: PythonRecord | None = None, compiler: str | None = None) -> Path:
-    """Compile the runtime for the FMU with this model description and module namespaces
-    (:func:`module_namespaces`) into ``out``."""
+    """Compile the runtime of the model description's FMI version for the FMU with this model
+    description and module namespaces (:func:`module_namespaces`) into ``out``."""
     compiler = compiler or find_compiler()
     if compiler is None:
         raise NativeLoaderError("no C compiler (gcc/cc, or $CC)")
@@ -176,7 +219,8 @@ def compile_runtime(xml_text: bytes, namespaces: str, out: Path,
         command = [compiler, "-shared", "-fPIC", "-O2", "-std=gnu11", "-Wall",
                    "-fvisibility=hidden", "-Wl,-Bsymbolic", "-Wl,-z,nodelete",
                    f"-I{tmp}", f"-I{find_fmi_headers()}", f"-I{python.include}",
-                   "-o", str(out), str(RUNTIME_SOURCE), "-ldl", "-lpthread", "-lm"]
+                   "-o", str(out), str(RUNTIME_SOURCES[fmi_version(ET.fromstring(xml_text))]),
+                   str(CORE_SOURCE), "-ldl", "-lpthread", "-lm"]
         result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         raise NativeLoaderError(f"{' '.join(command)} failed:\n{result.stderr}")

@@ -1,5 +1,6 @@
-"""The Python half of the FMU runtime (``fmi2_runtime.c``): finding the slave class of one FMU
-and importing that FMU's bundled modules apart from everything else in the process.
+"""The Python half of the FMU runtimes (``runtime_core.c``, for FMI 2.0 and 3.0): finding the
+slave class of one FMU and importing that FMU's bundled modules apart from everything else in the
+process.
 
 The build compiles this file's text into each FMU's runtime library, which runs it once per
 loaded FMU in a fresh namespace (never in ``sys.modules``), so it depends on nothing the host
@@ -168,8 +169,11 @@ def _requirements_hint(resources: str, module: str) -> str:
     return f"{install} (it lists {line})" if line else install
 
 
-def _slave_base(fmu: FmuModules) -> type:
-    return fmu.import_module("pythonfmu.fmi2slave").Fmi2Slave
+def _slave_base(fmu: FmuModules, base: str) -> type:
+    """The class ``module:Class`` as the FMU imports it (pythonfmu's ``Fmi2Slave``,
+    pythonfmu3's ``Fmi3SlaveBase``)."""
+    module, _, name = base.partition(":")
+    return getattr(fmu.import_module(module), name)
 
 
 def find_slave_class(module: ModuleType, base: type) -> type:
@@ -181,7 +185,7 @@ def find_slave_class(module: ModuleType, base: type) -> type:
     own = [obj for obj in candidates if obj.__module__ == module.__name__]
     candidates = own or candidates
     if not candidates:
-        raise SlaveError(f"module {module.__name__} defines no subclass of Fmi2Slave")
+        raise SlaveError(f"module {module.__name__} defines no subclass of {base.__name__}")
     longest = max(len(obj.__mro__) for obj in candidates)
     chosen = [obj for obj in candidates if len(obj.__mro__) == longest]
     if len(chosen) > 1:
@@ -190,9 +194,10 @@ def find_slave_class(module: ModuleType, base: type) -> type:
     return chosen[0]
 
 
-def load(resources: str, namespaces: str) -> tuple[type, FmuModules]:
-    """The slave class named by ``resources/slavemodule.txt``, imported in isolation
-    (``namespaces``: see :func:`parse_namespaces`)."""
+def load(resources: str, namespaces: str,
+         base: str = "pythonfmu.fmi2slave:Fmi2Slave") -> tuple[type, FmuModules]:
+    """The slave class named by ``resources/slavemodule.txt``, a subclass of ``base``
+    (``module:Class``), imported in isolation (``namespaces``: see :func:`parse_namespaces`)."""
     try:
         with open(os.path.join(resources, "slavemodule.txt"), encoding="utf-8") as file:
             module_name = file.readline().strip()
@@ -201,7 +206,7 @@ def load(resources: str, namespaces: str) -> tuple[type, FmuModules]:
     fmu = FmuModules(resources, parse_namespaces(namespaces))
     try:
         module = fmu.import_module(module_name)
-        base = _slave_base(fmu)
+        base_class = _slave_base(fmu, base)
     except ModuleNotFoundError as error:
         missing = (error.name or "").partition(".")[0]
         if missing and missing not in fmu.prefix_of:
@@ -210,7 +215,7 @@ def load(resources: str, namespaces: str) -> tuple[type, FmuModules]:
                 f"(Python {sys.version.split()[0]}) does not have: "
                 f"{_requirements_hint(resources, missing)}") from None
         raise
-    return find_slave_class(module, base), fmu
+    return find_slave_class(module, base_class), fmu
 
 
 def new_slave(cls: type, instance_name: str, resources: str, visible: bool) -> Any:

@@ -303,19 +303,24 @@ def forget_fmu_resources() -> None:
 
 def exit_process(code: int | None, force: bool = False) -> None:
     """End the process now, skipping native exit handlers, once FMU libraries were loaded
-    (through the master; ``force`` for a script that loaded them through fmpy itself).
+    (through the master; ``force`` for a script that loaded them through fmpy itself) of which
+    one is not the project's runtime; else exit the ordinary way.
 
     pythonfmu 0.7.0's shared library runs a finaliser at process exit (``finalizePythonInterpreter``,
     from ``_dl_fini``) that reads memory its own static destructors have already freed (valgrind
     shows it); now and then this corrupts the heap and the process aborts after its work is done
     ("corrupted double-linked list", exit 134). Everything the run wrote is closed and flushed
-    before this is called; nothing else is left to do at exit.
+    before this is called; nothing else is left to do at exit. The project's runtime (FMI 2.0 and
+    3.0, ``<id>.runtime.so`` behind the loader) never finalises Python and frees nothing at exit:
+    FMUs that carry it need no such exit (``fmu_libraries_without_runtime``).
     """
+    from ccpp_cosim.export.native_loader import fmu_libraries_without_runtime
+
     code = code or 0
     remove_extractions()
     sys.stdout.flush()
     sys.stderr.flush()
-    if _NATIVE_LIBRARIES_LOADED or force:
+    if (_NATIVE_LIBRARIES_LOADED or force) and fmu_libraries_without_runtime():
         os._exit(code)
     raise SystemExit(code)
 
