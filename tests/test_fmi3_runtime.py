@@ -12,6 +12,8 @@ gives the FMI 2.0 build's results, bit for bit, in the same native host.
 from __future__ import annotations
 
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -19,6 +21,7 @@ import pytest
 pytest.importorskip("pythonfmu3", reason="pythonfmu3 not installed (pip install pythonfmu3==0.3.4)")
 
 import test_fmi_runtime as fmi2  # noqa: E402  (the FMI 2.0 suite's scripts and truths)
+from ccpp_cosim.build import build_fmu  # noqa: E402
 from ccpp_cosim.export import interop  # noqa: E402
 from ccpp_cosim.export.native_loader import find_compiler  # noqa: E402
 from ccpp_cosim.master.resolve import built_fmu  # noqa: E402
@@ -176,3 +179,28 @@ def test_utf8_resource_path_under_the_c_locale(hosts, unpacked, tmp_path):
     for case in ("utf8", "own"):
         assert [c.status for c in run.cases[case].calls] == ["ok", "0", "0", "0", "0", "0"], (
             case, run.cases[case].calls)
+
+
+# --- exit: ordinary with the project's runtime, os._exit only past a foreign FMU binary ------
+
+_EXIT_CHILD = """
+import atexit, sys
+from fmpy import simulate_fmu
+from ccpp_cosim.master.components import exit_process
+atexit.register(lambda: print("exit handlers ran", flush=True))
+simulate_fmu(sys.argv[1], stop_time=0.01, output_interval=1e-3)
+exit_process(0, force=True)
+"""
+
+
+def test_exit_process_ends_the_ordinary_way_unless_a_foreign_fmu_binary_was_loaded(tmp_path):
+    lag = SOURCES["lag"]
+    fmus = {"fmi3": fmi3.built_fmi3(lag), "fmi2": built_fmu(lag),
+            "pythonfmu": build_fmu(lag, tmp_path, runtime="pythonfmu")}
+    ordinary = {}
+    for kind, fmu in fmus.items():
+        done = subprocess.run([sys.executable, "-c", _EXIT_CHILD, str(fmu)], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, (kind, done.stderr[-2000:])
+        ordinary[kind] = "exit handlers ran" in done.stdout
+    assert ordinary == {"fmi3": True, "fmi2": True, "pythonfmu": False}
