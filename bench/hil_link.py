@@ -17,7 +17,12 @@ compiled for the host, real time, its pins driven by the stand-in plant). It can
 UART's wire time (a pty has none), so it is compared with the emulator at the pty's own speed
 (baud "pty") in the same run.
 
-Run: ``python bench/hil_link.py [--seconds S]``. Targets: 100 Hz at 115200 baud and 500 Hz at
+``--simavr`` adds the firmware's board build (ATmega2560, arduino-mk) on simavr, its UART on a
+pty: each COMMAND's reply time in simulated time (from the request's first byte entering the
+UART to the reply's delimiter leaving the firmware), which host load does not change, at 115200
+baud and 1 Mbaud, with the wire time and what is left for the firmware's work.
+
+Run: ``python bench/hil_link.py [--seconds S] [--simavr]``. Targets: 100 Hz at 115200 baud and 500 Hz at
 1 Mbaud with < 1 % deadline misses on an idle machine. A miss is a step the pacer released more
 than its tolerance (0.5 ms) after the deadline, wherever the lateness arose.
 """
@@ -88,9 +93,45 @@ def run_case(rig: str, baud: int, rate: float | None, seconds: float) -> dict[st
             "wire_ms": 1e3 * wire_time(exchange_bytes(), baud) if baud else 0.0}
 
 
+def simavr_cases(steps: int = 200) -> None:
+    """The board's COMMAND -> TELEMETRY time in simulated µs at both baud rates."""
+    import statistics
+    import tempfile
+    from pathlib import Path
+
+    from ccpp_cosim.hw.link import Link
+    from ccpp_cosim.hw.protocol import Hello
+    from ccpp_cosim.hw.simavr_rig import SimavrRig, build_firmware, build_harness
+
+    request = len(encode_frame(Frame(MsgType.COMMAND, 1, 1, bytes(27))))
+    reply = len(encode_frame(Frame(MsgType.TELEMETRY, 1, 1, bytes(17))))
+    print(f"{'board (simavr)':>16} {'baud':>8} {'replies':>7} {'median us':>9} {'max us':>8} "
+          f"{'wire us':>8} {'work us':>8}")
+    with tempfile.TemporaryDirectory() as out:
+        harness = build_harness(Path(out))
+        for baud in (115200, 1_000_000):
+            elf = build_firmware(Path(out) / str(baud), baud)
+            with SimavrRig(harness, elf) as rig, Link(rig.device, baud) as link:
+                link.request(MsgType.HELLO, Hello(1, 5000).pack(), {MsgType.IDENTITY}, 5.0)
+                link.request(MsgType.ARM, b"", {MsgType.STATUS}, 5.0)
+                rig.take_replies(2)
+                for k in range(1, steps + 1):
+                    command = Command.from_si(2.0, True, 1, (100.0, 0.0, 0.0), (1, 0, 0), k,
+                                              0.002)
+                    link.request(MsgType.COMMAND, command.pack(), {MsgType.TELEMETRY}, 5.0)
+                times = rig.take_replies(steps)
+                link.request(MsgType.SAFE, b"", {MsgType.STATUS}, 5.0)
+            wire = 1e6 * wire_time(request + reply - 1, baud)
+            median = statistics.median(times)
+            print(f"{'ATmega2560':>16} {baud:>8} {len(times):>7} {median:>9.1f} "
+                  f"{max(times):>8.1f} {wire:>8.1f} {median - wire:>8.1f}", flush=True)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seconds", type=float, default=4.0, help="wall time per paced case")
+    parser.add_argument("--simavr", action="store_true",
+                        help="also time the board build on simavr (simulated time)")
     args = parser.parse_args()
     cases = [("emulator", 115200, 100.0), ("emulator", 1_000_000, 500.0),
              ("emulator", 115200, None), ("emulator", 1_000_000, None),
@@ -115,6 +156,8 @@ def main() -> int:
           "115200 baud cannot carry 500 Hz (last line, shown for contrast); RTT percentiles "
           "in 10 µs bins up to 10 ms; load average at the end: "
           + " ".join(f"{x:.2f}" for x in os.getloadavg()))
+    if args.simavr:
+        simavr_cases()
     return 0
 
 

@@ -52,7 +52,10 @@ const uint8_t PIN_POT[3] = {A0, A1, A2};
 const uint8_t PIN_HALL[3] = {2, 3, 18};
 const uint8_t PIN_ESTOP = 24;                // active low, pulled up
 
-const uint32_t SERIAL_BAUD = 1000000;        // exact on the 16 MHz Mega (U2X); the [hil] link rate
+#ifndef RIG_SERIAL_BAUD
+#define RIG_SERIAL_BAUD 1000000UL            // exact on the 16 MHz Mega (U2X); the [hil] link rate
+#endif
+const uint32_t SERIAL_BAUD = RIG_SERIAL_BAUD;  // other rates: make RIG_FLAGS=-DRIG_SERIAL_BAUD=N
 const uint8_t MOTOR_POLES = 12;              // paper Table 2 (6 pole pairs)
 const uint16_t HALL_EDGES_PER_REV = RIG_HALL_EDGES_PER_REV;  // 3 sensors x 2 edges x poles/2
 const uint32_t HALL_ZERO_US = 200000UL;      // no edge for this long: the speed reads 0
