@@ -4,8 +4,9 @@ numba keys its on-disk cache by the source file's folder and modification time, 
 loaded from a new temporary FMU folder misses the cache and compiles again (seconds) on every
 load. This locator stores the compiled kernels of each ``ccpp_cosim`` subpackage (``bldc``,
 ``propeller``, …) under ``<tempdir>/ccpp-cosim-numba-cache/<package version>/<subpackage>/`` and
-stamps them with a hash of the *content* of that subpackage's ``.py`` files, so any copy of the
-same code, wherever it is unpacked, reuses one cache, and any change to any of those files
+stamps them with a hash of the *content* of that subpackage's ``.py`` files and of the
+subpackages it imports (whose kernels may be compiled into its own), so any copy of the same
+code, wherever it is unpacked, reuses one cache, and any change to any of those files
 invalidates it. It only ever writes below the temp dir.
 
 Importing this module registers the locator (first in numba's list; it uses numba's
@@ -17,6 +18,7 @@ import it before defining them.
 from __future__ import annotations
 
 import hashlib
+import re
 import tempfile
 from pathlib import Path
 
@@ -27,11 +29,30 @@ from ccpp_cosim import __version__
 CACHE_ROOT = Path(tempfile.gettempdir()) / "ccpp-cosim-numba-cache"
 
 
+_SUBPACKAGE_IMPORT = re.compile(rb"^\s*(?:from|import)\s+ccpp_cosim\.(\w+)", re.MULTILINE)
+
+
+def _folders_used(folder: Path) -> list[Path]:
+    """``folder`` and every sibling subpackage its modules import, directly or not: a kernel
+    compiled here may have those subpackages' kernels compiled into it (the vehicle's step
+    calls the controller's PID), so their sources are part of its stamp."""
+    found, pending = {folder}, [folder]
+    while pending:
+        for path in sorted(pending.pop().glob("*.py")):
+            for name in _SUBPACKAGE_IMPORT.findall(path.read_bytes()):
+                used = folder.parent / name.decode()
+                if used.is_dir() and used not in found:
+                    found.add(used)
+                    pending.append(used)
+    return sorted(found)
+
+
 def _source_hash(folder: Path) -> str:
     digest = hashlib.sha256()
-    for path in sorted(folder.glob("*.py")):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
+    for used in _folders_used(folder):
+        for path in sorted(used.glob("*.py")):
+            digest.update(f"{used.name}/{path.name}".encode())
+            digest.update(path.read_bytes())
     return digest.hexdigest()
 
 

@@ -38,9 +38,11 @@ import math
 from dataclasses import replace
 from enum import IntEnum
 
+import numpy as np
+
 from ccpp_cosim.controller.pid import AntiWindup, DiscretePid, PidGains, PidSettings
 from ccpp_cosim.model import Model, ModelError, boolean, integer, real
-from ccpp_cosim.vehicle.heave import HeaveState, advance_heave
+from ccpp_cosim.vehicle import stepping
 from ccpp_cosim.vehicle.thrust_map import RotorThrustMap
 
 RPM = math.pi / 30.0  # rad/s per rpm
@@ -150,14 +152,25 @@ class AltitudeVehicle(Model):
             b=1.0, c=self.derivative_weight, t_filter=self.t_filter,
             anti_windup=AntiWindup.CLAMPING, name="altitude_"))
         self._gains = (self.kp, self.ki, self.kd)
-        self._state = HeaveState(self.z_0, 0.0, self.z_0 == 0.0)
-        self.iae = 0.0
-        self.a_z = 0.0
-        self.z_cmd = self.z_ref if self.climb_rate_limit == 0.0 else self.z_0
-        self._sample(start_time)
-        self._next_sample = start_time + self.sample_time
-        self.collective = self.pitch_cmd
-        self._publish_state()
+        w = self._work = np.zeros(stepping.N_WORK)
+        w[:stepping.W_SERVO_T + 1] = (
+            self.mass, self.gravity, self.drag, self.n_rotors, self.sample_time,
+            self.climb_rate_limit, float(self._actuation == Actuation.VARIABLE_PITCH), self._k_n,
+            self.omega_full_scale, self._omega_nominal, self.fixed_pitch,
+            self.servo_time_constant)
+        w[stepping.W_Z] = self.z_0
+        w[stepping.W_ON_GROUND] = float(self.z_0 == 0.0)
+        w[stepping.W_Z_CMD] = self.z_ref if self.climb_rate_limit == 0.0 else self.z_0
+        w[stepping.W_THRUST] = self.thrust
+        self._outputs = w[stepping.W_OUTPUTS:]
+        self._table = (np.ascontiguousarray(self._map.pitch, dtype=float),
+                       np.ascontiguousarray(self._map.thrust, dtype=float))
+        stepping.vehicle_sample(w, self._pid.state, self._pid.coefficients, *self._table)
+        w[stepping.W_NEXT_SAMPLE] = start_time + self.sample_time
+        w[stepping.W_COLLECTIVE] = w[stepping.W_PITCH_CMD]
+        w[stepping.W_ALTITUDE_ERROR] = w[stepping.W_Z_CMD] - w[stepping.W_Z]
+        w[stepping.W_THRUST_TOTAL] = self.n_rotors * self.thrust
+        self._publish()
 
     def _retune_if_changed(self) -> None:
         gains = (self.kp, self.ki, self.kd)
@@ -165,51 +178,14 @@ class AltitudeVehicle(Model):
             self._pid.retune(replace(self._pid.settings, gains=PidGains(*gains)))
             self._gains = gains
 
-    def _advance_trajectory(self) -> None:
-        """Move the trajectory ``z_cmd`` towards ``z_ref`` by at most one sample's climb."""
-        if self.climb_rate_limit == 0.0:
-            self.z_cmd = self.z_ref
-            return
-        reach = self.climb_rate_limit * self.sample_time
-        self.z_cmd += min(max(self.z_ref - self.z_cmd, -reach), reach)
-
-    def _sample(self, t: float) -> None:
-        """One sample of the altitude loop and the allocation, on the altitude at ``t``."""
-        weight = self.mass * self.gravity
-        correction = self._pid.update(self.z_cmd, self._state.z)
-        self.thrust_demand = weight + correction
-        per_rotor = self.thrust_demand / self.n_rotors
-        if self._actuation == Actuation.FIXED_PITCH:
-            self.omega_cmd = min(self._map.speed_for_thrust(per_rotor, self._k_n),
-                                 self.omega_full_scale)
-            self.pitch_cmd = self.fixed_pitch
-        else:
-            self.omega_cmd = self._omega_nominal
-            self.pitch_cmd = self._map.pitch_for_thrust(per_rotor)
-        self.v_ref = min(max(10.0 * self.omega_cmd / self.omega_full_scale, 0.0), 10.0)
-
     def step(self, t: float, dt: float) -> None:
         self.require_finite_inputs()
         self._retune_if_changed()
-        # Samples in [t, t + dt) act on the altitude at t (the loop is slower than the plant
-        # or as fast: with dt = sample_time it is one sample per step).
-        while self._next_sample < t + dt - 1e-12 * dt:
-            self._advance_trajectory()
-            self._sample(self._next_sample)
-            self._next_sample += self.sample_time
-        if self._actuation == Actuation.VARIABLE_PITCH:
-            self.collective = self.pitch_cmd + (self.collective - self.pitch_cmd) * math.exp(
-                -dt / self.servo_time_constant)
-        else:
-            self.collective = self.fixed_pitch
-        error_start = abs(self.z_cmd - self._state.z)
-        self.thrust_total = self.n_rotors * self.thrust
-        self._state, self.a_z = advance_heave(self._state, self.thrust_total, self.mass,
-                                              self.gravity, self.drag, dt)
-        self.iae += 0.5 * (error_start + abs(self.z_cmd - self._state.z)) * dt
-        self._publish_state()
+        w = self._work
+        w[stepping.W_Z_REF], w[stepping.W_THRUST] = self.z_ref, self.thrust
+        stepping.vehicle_step(t, dt, w, self._pid.state, self._pid.coefficients, *self._table)
+        self._publish()
 
-    def _publish_state(self) -> None:
-        self.z, self.v_z, self.on_ground = self._state.z, self._state.v, self._state.on_ground
-        self.altitude_error = self.z_cmd - self._state.z
-        self.thrust_total = self.n_rotors * self.thrust
+    def _publish(self) -> None:
+        self.__dict__.update(zip(stepping.REAL_OUTPUTS, self._outputs.tolist()))
+        self.on_ground = bool(self._work[stepping.W_ON_GROUND])
