@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--paused", action="store_true",
                         help="start paused (single-step or resume from the panel; simulation "
                              "only)")
-    parser.add_argument("--silence", type=float, default=1.0,
+    parser.add_argument("--silence", type=float, default=2.0,
                         help="seconds without a heartbeat after which the controlling page "
                              "loses control (with the rig in the loop: an emergency stop)")
     parser.add_argument("--mode", choices=("fmu", "in-process"), default="fmu",

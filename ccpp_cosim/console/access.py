@@ -24,7 +24,7 @@ from bokeh.server.auth_provider import AuthProvider
 from tornado.web import RequestHandler
 
 HEARTBEAT_PERIOD = 0.25   # s, the page's heartbeat
-DEFAULT_SILENCE = 1.0     # s, a controlling client silent this long loses the seat
+DEFAULT_SILENCE = 2.0     # s, a controlling client silent this long loses the seat
 TOKEN_MIN_LENGTH = 16     # characters
 COOKIE = "ccpp_console_token"
 LOCALHOST = "127.0.0.1"

@@ -8,6 +8,7 @@ control and display). Needs Debian's ``chromium`` and ``chromium-driver`` and se
 from __future__ import annotations
 
 import shutil
+import tempfile
 import time
 from typing import Any
 
@@ -55,16 +56,18 @@ class HeadlessPanel:
         from selenium import webdriver
         from selenium.webdriver.chrome.service import Service
 
+        self._profile = tempfile.mkdtemp(prefix="ccpp-console-chromium-")
         options = webdriver.ChromeOptions()
         options.binary_location = shutil.which("chromium") or "chromium"
         for flag in ("--headless=new", "--no-sandbox", "--disable-gpu",
                      "--disable-dev-shm-usage", f"--window-size={width},{height}",
                      "--disable-background-timer-throttling",
-                     "--disable-renderer-backgrounding"):
+                     "--disable-renderer-backgrounding", f"--user-data-dir={self._profile}",
+                     f"--crash-dumps-dir={self._profile}"):
             options.add_argument(flag)
         self.driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")),
                                        options=options)
-        self.driver.set_script_timeout(10)
+        self.driver.set_script_timeout(60)
         self.driver.get(url)
         self.wait_for(lambda: self.find("status") is not None, 30, "the panel to load")
 
@@ -105,8 +108,8 @@ class HeadlessPanel:
 
         field = self.find(name, "input")
         field.click()
-        field.send_keys(Keys.CONTROL, "a")
-        field.send_keys(text, Keys.ENTER)
+        old = field.get_attribute("value") or ""
+        field.send_keys(Keys.END + Keys.BACKSPACE * (len(old) + 2) + text + Keys.ENTER)
 
     def text(self, name: str) -> str:
         return self.value(name, "text") or ""
@@ -124,3 +127,4 @@ class HeadlessPanel:
             self.driver.quit()
         except Exception:  # noqa: BLE001 - the browser may be gone already
             pass
+        shutil.rmtree(self._profile, ignore_errors=True)

@@ -40,8 +40,8 @@ from ccpp_cosim.hw.states import RigState
 from ccpp_cosim.linkage.kinematics import forward
 from ccpp_cosim.linkage.settings import SETTING_LIMITS_DEG, SETTING_NAMES
 
-REFRESH_MS = 40            # ms between page refreshes (25 Hz)
-POINTS_PER_REFRESH = 25    # at most this many new points per series per refresh
+REFRESH_MS = 50            # ms between page refreshes (20 Hz)
+POINTS_PER_REFRESH = 8     # at most this many new points per series per refresh
 SPEEDS = ("0.25", "0.5", "1", "2", "5", "10")
 
 # Escape or the space bar (outside text fields) is the emergency stop; the heartbeat tells the
@@ -282,7 +282,6 @@ class Panel:
 
     def _plots(self) -> Any:
         signals = set(self.session.signals)
-        self.source = ColumnDataSource({"t": [], **{s: [] for s in self.session.signals}})
         panels = [
             ("speed [rpm]", ["controller.speed_reference_rpm", "controller.hall_speed_rpm",
                              "bldc.speed_rpm"]),
@@ -295,6 +294,11 @@ class Panel:
             ("thrust [N], torque [N m]", ["propeller.thrust_mean", "controller.thrust_cmd",
                                           "propeller.torque_mean"]),
         ]
+        polar_signals = ["propeller.force_y_mean", "propeller.force_z_mean",
+                         "controller.force_y_cmd", "controller.force_z_cmd"]
+        self.plotted = [s for s in self.session.signals
+                        if s in polar_signals or any(s in wanted for _, wanted in panels)]
+        self.source = ColumnDataSource({"t": [], **{s: [] for s in self.plotted}})
         colors = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
         figures = []
         for title, wanted in panels:
@@ -355,9 +359,9 @@ class Panel:
             stride = max(1, math.ceil(len(rows) / POINTS_PER_REFRESH))
             picked = rows[len(rows) - 1::-stride][::-1]
             new = {"t": picked[:, 0]}
-            for k, signal in enumerate(session.signals):
-                new[signal] = picked[:, 2 + k]
-            rollover = max(100, int(POINTS_PER_REFRESH * 1000 / REFRESH_MS * 10))
+            for signal in self.plotted:
+                new[signal] = picked[:, 2 + session.signals.index(signal)]
+            rollover = int(POINTS_PER_REFRESH * 1000 / REFRESH_MS * 6)
             self.source.stream(new, rollover=rollover)
             self._show(rows[-1])
         self._sync_controls()
