@@ -178,6 +178,11 @@ def pid_update(state: np.ndarray, coefficients: np.ndarray, setpoint: float, mea
     return u
 
 
+def _state_entry(slot: int, doc: str) -> property:
+    """A read-only float view of ``state[slot]``."""
+    return property(lambda pid: float(pid.state[slot]), doc=doc)
+
+
 class DiscretePid:
     """One PID evaluated at its sample instants; call :meth:`update` once per sample.
 
@@ -205,22 +210,10 @@ class DiscretePid:
         k[C_TRACK] = 1.0 - math.exp(-h / settings.t_track)
         k[C_ANTI_WINDUP] = float(settings.anti_windup)
 
-    @property
-    def integral(self) -> float:
-        return float(self.state[S_INTEGRAL])
-
-    @property
-    def derivative(self) -> float:
-        return float(self.state[S_DERIVATIVE])
-
-    @property
-    def output(self) -> float:
-        return float(self.state[S_OUTPUT])
-
-    @property
-    def unsaturated(self) -> float:
-        """v_k, the output before the limits [u]."""
-        return float(self.state[S_UNSATURATED])
+    integral = _state_entry(S_INTEGRAL, "I_k [u]")
+    derivative = _state_entry(S_DERIVATIVE, "D_k [u]")
+    output = _state_entry(S_OUTPUT, "u_k [u]")
+    unsaturated = _state_entry(S_UNSATURATED, "v_k, the output before the limits [u]")
 
     def reset(self, integral: float = 0.0) -> None:
         """Forget the history: filtered derivative and previous sample cleared, the integral set
