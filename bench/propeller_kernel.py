@@ -4,10 +4,13 @@ The underwater CCPP (``geometry.PRESETS[0]()``) at 20° collective and 10° cycl
 growing by a factor (1 + 1e-5) every call (as in a co-simulation step), timed per kernel:
 
 * ``_sum_revolution``: one revolution average (n_azimuth × n_stations sections);
+* ``_sum_revolution_and_slopes``: the same with its derivatives in the harmonic inflow (what
+  each evaluation of the Newton solve costs);
 * ``_sum_blades``: the instantaneous loads of the N_b blades;
 * equilibrium: the warm-started station inflow roots (``_solve_stations``) and v_b;
-* warm steady solve: ``_steady_harmonics_revolution`` warm-started from the previous call
-  (also reported: revolution evaluations per solve).
+* warm steady solve: ``_solve_harmonics`` (Newton, analytic Jacobian: the per-step solve) and
+  ``_steady_harmonics_revolution`` (the quasi-Newton solve it replaced), warm-started from the
+  previous call (also reported: revolution evaluations per solve).
 
     python bench/propeller_kernel.py [--calls N] [--repeats R]
 """
@@ -21,9 +24,10 @@ import time
 import numpy as np
 
 from ccpp_cosim.propeller import pitt_peters
-from ccpp_cosim.propeller.elements import _sum_blades, _sum_revolution, revolution_loads
+from ccpp_cosim.propeller.elements import (_sum_blades, _sum_revolution,
+                                           _sum_revolution_and_slopes)
 from ccpp_cosim.propeller.geometry import PRESETS
-from ccpp_cosim.propeller.inflow import InflowState, _solve_stations
+from ccpp_cosim.propeller.inflow import _solve_stations
 from ccpp_cosim.propeller.loads import blade_azimuths, blade_pitch_from_settings
 
 OMEGA = 45.0
@@ -63,6 +67,13 @@ def main() -> None:
                             rotor.r, rotor.chord_at, rotor.twist_at, rotor.radius, eq.v_b,
                             x0, x1, *fluid, rotor.rake_factors)
 
+    def revolution_and_slopes(speeds):
+        for omega in speeds:
+            _sum_revolution_and_slopes(omega, V_AXIAL, COLLECTIVE, CYCLIC1, CYCLIC2,
+                                       rotor.azimuth_grid, rotor.r, rotor.chord_at,
+                                       rotor.twist_at, rotor.radius, eq.v_b, x0, x1, *fluid,
+                                       rotor.rake_factors)
+
     def blades(speeds):
         for omega in speeds:
             _sum_blades(omega, V_AXIAL, azimuth, pitch, rotor.r, rotor.chord_at,
@@ -81,21 +92,28 @@ def main() -> None:
             previous = pitt_peters.equilibrium(rotor, omega, V_AXIAL, COLLECTIVE, previous)
 
     equilibria = {}
+    counts = {}
 
-    def steady(speeds):
-        # Each call at its own speed's equilibrium (solved beforehand, outside the timing).
-        chain = [equilibria[omega] for omega in speeds]
-        guess, jac = state.get("harmonics", (solution.x, solution.jacobian))
-        start = time.perf_counter()
-        for omega, (v_b, gains) in zip(speeds, chain):
-            x_0, x_1, _, jac = pitt_peters._steady_harmonics_revolution(
-                omega, V_AXIAL, COLLECTIVE, CYCLIC1, CYCLIC2, rotor.azimuth_grid, rotor.r,
-                rotor.chord_at, rotor.twist_at, rotor.radius, v_b, *fluid, load_scale,
-                moment_scale, *gains, True, guess, True, jac, 1e-3 * rotor.radius)
-            guess = (x_0, x_1)
-        elapsed = time.perf_counter() - start
-        state["harmonics"] = (guess, jac)      # the next run goes on from here
-        return elapsed
+    def steady_with(solve, label):
+        def steady(speeds):
+            # Each call at its own speed's equilibrium (solved beforehand, outside the timing).
+            chain = [equilibria[omega] for omega in speeds]
+            guess, jac = state.get(label, (solution.x, solution.jacobian))
+            evaluations = 0
+            start = time.perf_counter()
+            for omega, (v_b, gains) in zip(speeds, chain):
+                x_0, x_1, _, jac, n = solve(
+                    omega, V_AXIAL, COLLECTIVE, CYCLIC1, CYCLIC2, rotor.azimuth_grid, rotor.r,
+                    rotor.chord_at, rotor.twist_at, rotor.radius, v_b, *fluid, load_scale,
+                    moment_scale, *gains, True, guess, True, jac,
+                    1e-3 * rotor.radius, rotor.rake_factors)
+                guess = (x_0, x_1)
+                evaluations += n
+            elapsed = time.perf_counter() - start
+            state[label] = (guess, jac)      # the next run goes on from here
+            counts[label] = evaluations / len(speeds)
+            return elapsed
+        return steady
 
     def prepare_equilibria(calls):
         previous = eq
@@ -119,32 +137,22 @@ def main() -> None:
                 best = min(best, elapsed / calls * 1e6)
         return best
 
-    # Revolution evaluations per warm steady solve, counted through the public Python path.
-    count = {"n": 0}
-    previous, previous_eq = solution, eq
-    for omega in _speeds(200, 0):
-        previous_eq = pitt_peters.equilibrium(rotor, omega, V_AXIAL, COLLECTIVE, previous_eq)
-
-        def averaged(x, omega=omega, v_b=previous_eq.v_b):
-            count["n"] += 1
-            return revolution_loads(rotor, omega, V_AXIAL, COLLECTIVE, CYCLIC1, CYCLIC2,
-                                    InflowState(v_b, x[0], x[1]))
-        previous = pitt_peters.steady_harmonics(rotor, V_AXIAL, previous_eq, averaged,
-                                                previous.x, previous.jacobian)
-    evaluations = count["n"] / 200
-
     sections = rotor.n_azimuth * rotor.n_stations
     print(f"µs per call, best of {args.repeats} x {args.calls} calls, {rotor.name}, "
           f"20° collective, 10° cyclic, ω = {OMEGA:g} rad/s creeping ×(1 + {CREEP:g}) per call")
     t_rev = timed(revolution)
     print(f"{'_sum_revolution':<34}{t_rev:9.2f}   ({t_rev / sections * 1e3:.1f} ns per section)")
+    t_slopes = timed(revolution_and_slopes)
+    print(f"{'_sum_revolution_and_slopes':<34}{t_slopes:9.2f}   ({t_slopes / t_rev:.2f} x)")
     print(f"{'_sum_blades':<34}{timed(blades):9.2f}")
     print(f"{'_solve_stations (warm)':<34}{timed(stations):9.2f}")
     print(f"{'equilibrium (warm, public)':<34}{timed(equilibrium):9.2f}")
-    t_steady = timed(steady, prepare_equilibria)
-    print(f"{'_steady_harmonics_revolution':<34}{t_steady:9.2f}   "
-          f"({evaluations:.2f} revolution evaluations per warm solve)")
-
+    solves = (("_solve_harmonics (Newton)", pitt_peters._solve_harmonics),
+              ("_steady_harmonics_revolution", pitt_peters._steady_harmonics_revolution))
+    for label, solve in solves:
+        t_steady = timed(steady_with(solve, label), prepare_equilibria)
+        print(f"{label:<34}{t_steady:9.2f}   ({counts[label]:.2f} revolution evaluations "
+              "per warm solve)")
 
 if __name__ == "__main__":
     from ccpp_cosim.master.components import exit_process

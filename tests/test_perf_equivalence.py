@@ -91,8 +91,8 @@ def test_linkage_outputs_equal_a_fresh_recompute_every_step(manual: bool) -> Non
 
 
 class _SteadyReference:
-    """The steady inflow and averaged loads by the generic public path (Python Broyden solve over
-    a callable revolution average), warm-started along the same chain as the model."""
+    """The steady inflow and averaged loads by the public functions (the equilibrium, the
+    revolution average, the harmonic solve), warm-started along the same chain as the model."""
 
     def __init__(self) -> None:
         self.key = None
@@ -111,15 +111,12 @@ class _SteadyReference:
             averaged = revolution_loads(rotor, omega, v_axial, collective, 0.0, 0.0, inflow)
             self.harmonics = None
         else:
-            def average(x):
-                return revolution_loads(rotor, omega, v_axial, collective, cyclic1, cyclic2,
-                                        InflowState(eq.v_b, x[0], x[1]))
             guess = jacobian = None
             if self.harmonics is not None:
                 guess, jacobian = propeller_loads.harmonic_warm_start(self.harmonics,
                                                                       self.key[0], omega)
-            self.harmonics = pitt_peters.steady_harmonics(rotor, v_axial, eq, average, guess,
-                                                          jacobian)
+            self.harmonics = pitt_peters.steady_harmonics_revolution(
+                rotor, omega, v_axial, collective, cyclic1, cyclic2, eq, guess, jacobian)
             inflow = InflowState(eq.v_b, *self.harmonics.x)
             averaged = self.harmonics.loads
         self.key, self.eq, self.result = key, eq, (inflow, averaged)

@@ -17,7 +17,8 @@ from numba import njit
 
 from ccpp_cosim.propeller import airfoil as af
 from ccpp_cosim.propeller.geometry import PRESETS
-from ccpp_cosim.propeller.sections import section_forces
+from ccpp_cosim.propeller.elements import _sum_revolution, _sum_revolution_and_slopes
+from ccpp_cosim.propeller.sections import section_forces, section_forces_and_slopes_at
 
 ULP = 2.0 ** -52
 
@@ -117,3 +118,78 @@ def test_section_forces_equal_the_literal_formulas() -> None:
             scale = 0.5 * medium.density * chord * w2 * 3.0
             for a, b in zip(got, expected):
                 assert abs(a - b) <= 1e-13 * scale, (omega, r, chord, v, pitch)
+
+
+@njit(cache=False)
+def _section_slopes(speed_t: np.ndarray, v_through: np.ndarray, pitch: np.ndarray,
+                    forward: bool, chord: float, fluid: tuple, airfoil: np.ndarray
+                    ) -> np.ndarray:
+    out = np.empty((speed_t.size, 4))
+    for k in range(speed_t.size):
+        out[k] = section_forces_and_slopes_at(forward, speed_t[k], chord, v_through[k], pitch[k],
+                                              fluid[0], fluid[1], fluid[2], airfoil)
+    return out
+
+
+@pytest.mark.parametrize("forward", [True, False])
+@pytest.mark.parametrize("preset", [0, 1])
+def test_section_slopes_are_the_derivatives_of_the_section_forces(forward: bool,
+                                                                  preset: int) -> None:
+    """∂f/∂U of the analytic Newton solve against central differences of the forces themselves
+    (section_forces), stalled and unstalled, past the critical Mach number (thesis preset in
+    air), reversed flow and rotation; the forces themselves bit for bit. Points with a kink of
+    the model (a stall limit, the Mach cap) between the differences are left out: there the
+    one-sided and the two-sided differences disagree."""
+    rotor = PRESETS[preset]()
+    medium = rotor.medium
+    rng = np.random.default_rng(31 + preset + 2 * forward)
+    count = 3000
+    speed_t = rng.uniform(0.5, 1.1 * medium.speed_of_sound if preset else 30.0, count)
+    v_through = rng.uniform(-0.6, 0.6, count) * speed_t
+    pitch = rng.uniform(-1.2, 1.2, count)
+    fluid = (medium.density / medium.viscosity, 1.0 / medium.speed_of_sound,
+             0.5 * medium.density)
+    chord = 0.03
+    slopes = _section_slopes(speed_t, v_through, pitch, forward, chord, fluid,
+                             rotor.airfoil_params)
+    checked = 0
+    for k in range(count):
+        def forces(u: float) -> np.ndarray:
+            return np.array(section_forces((1.0 if forward else -1.0) * speed_t[k], 1.0, chord,
+                                           u, pitch[k], medium.density, medium.viscosity,
+                                           medium.speed_of_sound, rotor.airfoil_params))
+        at = forces(v_through[k])
+        assert tuple(slopes[k, :2]) == tuple(at)
+        h = 1e-5 * speed_t[k]
+        ahead, behind = (forces(v_through[k] + h) - at) / h, (at - forces(v_through[k] - h)) / h
+        if np.any(np.abs(ahead - behind) > 1e-3 * (np.abs(ahead) + np.abs(behind)) + 1e-9):
+            continue
+        checked += 1
+        np.testing.assert_allclose(slopes[k, 2:], 0.5 * (ahead + behind), rtol=1e-5,
+                                   atol=1e-9 * np.max(np.abs(at)) / h)
+    assert checked > 0.9 * count
+
+
+def test_revolution_slopes_are_the_derivatives_of_the_revolution_average() -> None:
+    """The six revolution-averaged sums and their derivatives with respect to the harmonic
+    inflow (the Newton solve's Jacobian) against central differences of _sum_revolution, with
+    and without rake; the sums bit for bit."""
+    for rake in (0.0, math.radians(12.0)):
+        rotor = PRESETS[0]().with_changes(rake=rake)
+        medium = rotor.medium
+        v_b = np.linspace(0.3, 0.7, rotor.n_stations)
+
+        def args(x_cos: float, x_sin: float) -> tuple:
+            return (47.0, 0.2, math.radians(20.0), math.radians(8.0), math.radians(-5.0),
+                    rotor.azimuth_grid, rotor.r, rotor.chord_at, rotor.twist_at, rotor.radius,
+                    v_b, x_cos, x_sin, medium.density, medium.viscosity, medium.speed_of_sound,
+                    rotor.airfoil_params, rotor.rake_factors)
+
+        x, h = (0.12, -0.05), 1e-6
+        sums, slopes = _sum_revolution_and_slopes(*args(*x))
+        np.testing.assert_array_equal(sums, _sum_revolution(*args(*x)))
+        for row, step in ((0, (h, 0.0)), (1, (0.0, h))):
+            ahead = _sum_revolution(*args(x[0] + step[0], x[1] + step[1]))
+            behind = _sum_revolution(*args(x[0] - step[0], x[1] - step[1]))
+            np.testing.assert_allclose(slopes[row], (ahead - behind) / (2 * h), rtol=1e-6,
+                                       atol=1e-8 * np.max(np.abs(sums)))

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from ccpp_cosim.model import ModelError
-from ccpp_cosim.propeller import loads
-from ccpp_cosim.propeller.model import LOAD_NAMES, Propeller
+from ccpp_cosim.propeller import loads, pitt_peters
+from ccpp_cosim.propeller.model import (AZIMUTH_POINTS_RANGE, LOAD_NAMES, MAX_SUBSTEPS,
+                                        STATIONS_RANGE, Propeller)
 
 
 def started(**values: object) -> Propeller:
@@ -94,6 +95,30 @@ def test_bad_parameters_are_refused(values: dict) -> None:
         started(**values)
 
 
+@pytest.mark.parametrize("values", [{"stations": 201}, {"stations": 10 ** 7}, {"stations": 19},
+                                    {"azimuth_points": 260}, {"azimuth_points": 4}])
+def test_discretisation_outside_its_bounded_range_is_one_line_naming_it(values: dict) -> None:
+    """The step's cost grows with stations × azimuth points: beyond the stated range the
+    parameter is refused at initialisation, in one line naming it and the range."""
+    name, value = next(iter(values.items()))
+    with pytest.raises(ModelError) as caught:
+        started(**values)
+    message = str(caught.value)
+    assert name in message and str(value) in message and "\n" not in message
+    low, high = {"stations": STATIONS_RANGE, "azimuth_points": AZIMUTH_POINTS_RANGE}[name]
+    assert f"[{low}, {high}]" in message
+
+
+def test_the_largest_discretisation_steps() -> None:
+    model = started(omega=45.0, collective=15.0, cyclic1=5.0, stations=STATIONS_RANGE[1],
+                    azimuth_points=AZIMUTH_POINTS_RANGE[1])
+    coarse = started(omega=45.0, collective=15.0, cyclic1=5.0)
+    model.omega = coarse.omega = 45.5
+    model.step(0.0, 1e-3)
+    coarse.step(0.0, 1e-3)
+    assert model.thrust_mean == pytest.approx(coarse.thrust_mean, rel=1e-2)  # 0.5 %: 24 stations
+
+
 def test_rpm_zero_and_negative_give_finite_outputs() -> None:
     for omega in (0.0, -40.0):
         for inflow_model in (0, 1):
@@ -101,3 +126,60 @@ def test_rpm_zero_and_negative_give_finite_outputs() -> None:
                             inflow_model=inflow_model)
             model.step(0.0, 0.01)
             assert np.all(np.isfinite(outputs(model)))
+
+
+class _PittPetersReference:
+    """The dynamic inflow stepped by the public functions of pitt_peters and loads (what the
+    model did before its step was compiled): the equilibrium at the collective, the mean state's
+    exact lag, explicit Euler sub-steps of the harmonics driven by the averaged hub moments."""
+
+    def __init__(self, rotor, omega: float, settings: tuple[float, float, float]) -> None:
+        self.rotor = rotor
+        inflow, _, self.eq, _ = loads.steady_solution(rotor, omega, 0.0, *settings)
+        self.key = (omega, settings[0])
+        self.state = (inflow.mean(rotor), inflow.v_cos, inflow.v_sin)
+
+    def step(self, omega: float, settings: tuple[float, float, float], dt: float):
+        rotor = self.rotor
+        if (omega, settings[0]) != self.key:
+            self.eq = pitt_peters.equilibrium(rotor, omega, 0.0, settings[0], self.eq)
+            self.key = (omega, settings[0])
+        n_sub = max(1, math.ceil(2.0 * pitt_peters.harmonic_rate(rotor, omega, 0.0, self.state)
+                                 * dt))
+        assert n_sub <= MAX_SUBSTEPS
+        h = dt / n_sub
+        inflow = pitt_peters.applied_inflow(self.eq, self.state)
+        averaged = loads.averaged_with_inflow(rotor, omega, 0.0, *settings, inflow)
+        for _ in range(n_sub):
+            v0 = pitt_peters.advance_mean(rotor, omega, 0.0, self.state[0], self.eq, h)
+            rates = pitt_peters.harmonic_derivatives(rotor, 0.0, self.state, averaged)
+            self.state = (v0, self.state[1] + h * rates[0], self.state[2] + h * rates[1])
+            inflow = pitt_peters.applied_inflow(self.eq, self.state)
+            averaged = loads.averaged_with_inflow(rotor, omega, 0.0, *settings, inflow)
+        return inflow, averaged
+
+
+def test_compiled_dynamic_step_equals_the_public_pitt_peters_functions() -> None:
+    """The model's compiled dynamic-inflow step against the same physics stepped through the
+    public functions: spin-up, a collective step, cyclic turned by 90°, every 2 ms."""
+    dt, settings_deg = 2e-3, (0.0, 0.0, 0.0)
+    model = started(omega=5.0, inflow_model=1)
+    reference = _PittPetersReference(model.rotor_geometry, 5.0, (0.0, 0.0, 0.0))
+    for k in range(400):
+        t = k * dt
+        omega = min(45.0, 5.0 + 150.0 * t)
+        settings_deg = (20.0 if t >= 0.2 else 0.0, 5.0 if 0.4 <= t < 0.6 else 0.0,
+                        5.0 if t >= 0.6 else 0.0)
+        model.omega, model.shaft_angle = omega, 45.0 * t
+        model.collective, model.cyclic1, model.cyclic2 = settings_deg
+        model.step(t, dt)
+        settings = tuple(math.radians(s) for s in settings_deg)
+        inflow, averaged = reference.step(omega, settings, dt)
+        pitch = loads.blade_pitch_from_settings(loads.blade_azimuths(4, 45.0 * t), *settings)
+        now = loads.instantaneous(model.rotor_geometry, omega, 0.0, 45.0 * t, pitch, inflow)
+        for name in LOAD_NAMES:
+            assert getattr(model, name) == getattr(now, name), (k, name)
+            assert getattr(model, f"{name}_mean") == getattr(averaged, name), (k, name)
+        assert (model.v_induced_mean, model.v_induced_cos, model.v_induced_sin) == (
+            inflow.mean(model.rotor_geometry), inflow.v_cos, inflow.v_sin)
+    assert abs(model.force_y_mean) > 1.0          # the cyclic acted

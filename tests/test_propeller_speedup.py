@@ -18,7 +18,7 @@ import pytest
 
 from ccpp_cosim import systems
 from ccpp_cosim.master import Simulation, load_system
-from ccpp_cosim.propeller import pitt_peters
+from ccpp_cosim.propeller import loads, pitt_peters
 from ccpp_cosim.propeller.elements import revolution_loads
 from ccpp_cosim.propeller.geometry import PRESETS
 from ccpp_cosim.propeller.inflow import PHI_TOLERANCE, InflowState, solve_phi
@@ -127,8 +127,8 @@ def test_closed_loop_outputs_equal_cold_solves_at_the_same_inputs() -> None:
 @pytest.mark.parametrize("jacobian", [(1e3, 0.0, 0.0, 1e3), (-5.0, 40.0, -40.0, -5.0)])
 def test_a_misleading_warm_start_still_ends_on_the_steady_harmonics(jacobian) -> None:
     """A carried-over Jacobian that points the wrong way (as after a kink where sections stall)
-    must not leave the solve unconverged: it restarts from a fresh one (both the compiled and
-    the generic path, which agree bit for bit)."""
+    must not leave the solve unconverged: the quasi-Newton solve restarts from a fresh one, the
+    compiled Newton solve computes its own; both end on the steady harmonics."""
     rotor = PRESETS[0]()
     omega, settings = 47.0, tuple(math.radians(v) for v in (20.0, 10.0, 0.0))
     eq = pitt_peters.equilibrium(rotor, omega, 0.0, settings[0])
@@ -144,4 +144,58 @@ def test_a_misleading_warm_start_still_ends_on_the_steady_harmonics(jacobian) ->
         return revolution_loads(rotor, omega, 0.0, *settings, InflowState(eq.v_b, *x))
 
     generic = pitt_peters.steady_harmonics(rotor, 0.0, eq, averaged, guess, jacobian)
-    assert generic.x == warm.x
+    assert _harmonic_residual(rotor, omega, 0.0, settings, eq, generic.x) < 1e-7
+    assert max(abs(a - b) for a, b in zip(generic.x, warm.x)) <= (
+        10 * pitt_peters.HARMONIC_TOLERANCE * size)
+
+
+def test_newton_solve_agrees_with_the_quasi_newton_solve_along_the_closed_loop() -> None:
+    """The per-step harmonic solve (Newton with the analytic Jacobian, one evaluation when the
+    warm start is close) against the quasi-Newton solve it replaced (the generic
+    steady_harmonics, Broyden updates over finite differences), both warm-started along the
+    default system's closed loop (spin-up, the pitch step, steady running): the harmonic inflow
+    and the averaged loads within the old solve's own tolerance, and the loads the Newton
+    solve returns (moved along their derivatives) equal to a fresh revolution average at its
+    inflow, to 1e-9."""
+    rotor = PRESETS[0]()
+    previous_eq = newton = broyden = None
+    previous_omega = None
+    worst_x = worst_loads = worst_fresh = 0.0
+    harmonic_scale = load_scale = 0.0
+    for k, values in enumerate(_closed_loop_inputs(1.6)):
+        if k % 3:
+            continue
+        azimuth = loads.blade_azimuths(4, values["shaft_angle"])
+        pitch = np.array([values[f"blade_pitch_{i}"] for i in (1, 2, 3, 4)])
+        settings = loads.settings_from_blade_pitch(azimuth, pitch)
+        omega = values["omega"]
+        eq = pitt_peters.equilibrium(rotor, omega, 0.0, settings[0], previous_eq)
+        previous_eq = eq
+        if settings[1] == 0.0 and settings[2] == 0.0:
+            newton = broyden = None
+            previous_omega = omega
+            continue
+        start = [(None, None) if s is None else loads.harmonic_warm_start(s, previous_omega,
+                                                                          omega)
+                 for s in (newton, broyden)]
+        newton = pitt_peters.steady_harmonics_revolution(rotor, omega, 0.0, *settings, eq,
+                                                         *start[0])
+
+        def averaged(x, omega=omega, settings=settings, eq=eq):
+            return revolution_loads(rotor, omega, 0.0, *settings, InflowState(eq.v_b, *x))
+
+        broyden = pitt_peters.steady_harmonics(rotor, 0.0, eq, averaged, *start[1])
+        previous_omega = omega
+        fresh = averaged(newton.x)
+        new_loads, old_loads = (np.array([getattr(s.loads, n) for n in LOAD_NAMES[:6]])
+                                for s in (newton, broyden))
+        fresh_loads = np.array([getattr(fresh, n) for n in LOAD_NAMES[:6]])
+        harmonic_scale = max(harmonic_scale, *map(abs, broyden.x))
+        load_scale = max(load_scale, np.max(np.abs(old_loads)))
+        worst_x = max(worst_x, *(abs(a - b) for a, b in zip(newton.x, broyden.x)))
+        worst_loads = max(worst_loads, np.max(np.abs(new_loads - old_loads)))
+        worst_fresh = max(worst_fresh, np.max(np.abs(new_loads - fresh_loads)))
+    assert harmonic_scale > 0.1                 # the cyclic did act
+    assert worst_x <= 10 * pitt_peters.HARMONIC_TOLERANCE * harmonic_scale
+    assert worst_loads <= 10 * pitt_peters.HARMONIC_TOLERANCE * load_scale
+    assert worst_fresh <= 1e-9 * load_scale

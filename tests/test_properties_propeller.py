@@ -24,13 +24,15 @@ by 90° ((F_y, F_z) → (−F_z, F_y)) and thrust, torque and power stay. Exact 
 average's azimuth grid (a multiple of 4 points). The instantaneous loads obey the same for any
 angle: turning the shaft angle and the inflow harmonics by δ turns the loads by δ.
 
-Where the laws fail (a finding, pinned by the xfail test at the end): an annulus whose momentum
+Where the laws failed (a finding, now held by the test at the end): an annulus whose momentum
 balance has no root because QPROP's stall drag jumps there is parked on the jump by the
 axisymmetric solve; a blade position of the revolution average where the cyclic adds nothing to
 the collective (phases at multiples of 360°/n_azimuth: pure cyclic 1 or 2, equal cyclics) then
 sits exactly on the jump, the averaged hub moment is discontinuous at zero harmonic inflow, and
-the steady harmonic solve settles on one of two mirror-image asymmetric states. The symmetry
-properties are asserted away from such operating points (:func:`parked_on_stall_jump`).
+the quasi-Newton harmonic solve, whose finite differences straddled the jump, settled on one of
+two mirror-image asymmetric states; the Newton solve with the analytic (one-sided) Jacobian does
+not, at the point found. The symmetry properties are still asserted away from such operating
+points (:func:`parked_on_stall_jump`).
 """
 
 from __future__ import annotations
@@ -178,14 +180,12 @@ def test_instantaneous_loads_turn_with_shaft_and_inflow(
     assert_loads_equal(turned, expected, rotor.radius, omega)
 
 
-@pytest.mark.xfail(strict=True, reason="finding: the steady harmonic solve breaks the disc's "
-                   "symmetry where a station is parked on QPROP's stall-drag jump (see the "
-                   "module docstring); remove this mark when that is fixed")
 def test_pure_cyclic_1_gives_no_odd_loads_where_a_station_sits_on_the_stall_jump() -> None:
     """θ(ψ) = θc + θ1 cos ψ is even in ψ, so with axial inflow F_y and M_y (odd in ψ) vanish.
-    Found by the mirror property: underwater preset, 0.125 of its nominal speed, advance ratio
-    0.254, settings (5°, 3°, 0°): F_y = −1.7e-4 N and M_y = +1.4e-6 N.m (F_z = −2.1e-3 N,
-    M_z = −7.7e-3 N.m), the solve's v_sin = −3.4e-7 m/s instead of 0."""
+    Found by the mirror property with the quasi-Newton solve (its finite differences straddled
+    the jump): underwater preset, 0.125 of its nominal speed, advance ratio 0.254, settings
+    (5°, 3°, 0°) gave F_y = −1.7e-4 N and M_y = +1.4e-6 N.m (F_z = −2.1e-3 N, M_z = −7.7e-3 N.m),
+    v_sin = −3.4e-7 m/s instead of 0. The Newton solve's analytic Jacobian keeps v_sin at 0."""
     rotor, omega, v_axial = operating_point("underwater", 0.125, 0.2537989850714245)
     assert parked_on_stall_jump(rotor, omega, v_axial, 5.0)
     result = loads.revolution_averaged(rotor, omega, v_axial, 5.0, 3.0, 0.0)

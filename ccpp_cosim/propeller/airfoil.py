@@ -106,6 +106,49 @@ def qprop_coefficients_inline(alpha: float, reynolds: float, mach: float,
 
 
 @njit(cache=True, inline="always")
+def qprop_coefficients_and_slopes(alpha: float, reynolds: float, mach: float,
+                                  params: np.ndarray) -> tuple:
+    """(CL, CD, ∂CL/∂α, ∂CL/∂ln W, ∂CD/∂α, ∂CD/∂ln W) of QPROP's model (the formulas of
+    :func:`qprop_coefficients_inline`, not a table), α in rad, W the section's speed: Re and M
+    both grow in proportion to W, so ∂/∂ln W = Re ∂/∂Re + M ∂/∂M at fixed α. One-sided where
+    the model has kinks (the stall limits, the Mach cap, the Reynolds floor): the side
+    :func:`qprop_coefficients_inline` evaluates."""
+    if not -_UNWRAPPED_ALPHA < alpha < _UNWRAPPED_ALPHA:
+        alpha = alpha - math.pi * math.floor(alpha / math.pi + 0.5)
+    mach_sq = min(mach * mach, MACH_SQUARED_CAP)
+    beta = math.sqrt(1.0 - mach_sq)
+    cl = (params[CL0] + params[CLA] * alpha) / beta
+    dcl_dalpha = params[CLA] / beta
+    dcl_dlog_w = cl * mach_sq / (1.0 - mach_sq) if mach_sq < MACH_SQUARED_CAP else 0.0
+    stalled = False
+    if cl > params[CLMAX] or cl < params[CLMIN]:
+        limit = params[CLMAX] if cl > params[CLMAX] else params[CLMIN]
+        offset = alpha - params[CL0] / params[CLA]
+        cl = limit * math.cos(offset)
+        dcl_dalpha, dcl_dlog_w = -limit * math.sin(offset), 0.0
+        stalled = True
+    cd2 = params[CD2U] if cl > params[CLCD0] else params[CD2L]
+    excess = cl - params[CLCD0]
+    factor = reynolds_factor(reynolds, params)
+    polar = params[CD0] + cd2 * excess * excess
+    cd = polar * factor
+    dcd_dcl = 2.0 * cd2 * excess * factor
+    dcd_dalpha = dcd_dcl * dcl_dalpha
+    dcd_dlog_w = dcd_dcl * dcl_dlog_w
+    if reynolds > REYNOLDS_FLOOR:
+        dcd_dlog_w += params[RE_EXP] * cd
+    if mach > params[MACH_CRIT]:
+        cd += 10.0 * (mach - params[MACH_CRIT]) ** 3
+        dcd_dlog_w += 30.0 * (mach - params[MACH_CRIT]) ** 2 * mach
+    if stalled:
+        stall_angle = alpha - (params[CLCD0] - params[CL0]) / params[CLA]
+        stall_sin = math.sin(stall_angle)
+        cd += 2.0 * stall_sin * stall_sin
+        dcd_dalpha += 4.0 * stall_sin * math.cos(stall_angle)
+    return cl, cd, dcl_dalpha, dcl_dlog_w, dcd_dalpha, dcd_dlog_w
+
+
+@njit(cache=True, inline="always")
 def table_coefficients_inline(alpha: float, reynolds: float, mach: float,
                               params: np.ndarray) -> tuple[float, float]:
     """(CL, CD) [1] of the tabulated polar in ``params`` (layout: ``TABLE_START``) at ``alpha``

@@ -40,7 +40,8 @@ from numba import njit
 
 from ccpp_cosim.propeller.geometry import Rotor
 from ccpp_cosim.propeller.inflow import InflowState
-from ccpp_cosim.propeller.sections import fluid_factors, section_forces_at
+from ccpp_cosim.propeller.sections import (fluid_factors, section_forces_and_slopes_at,
+                                           section_forces_at)
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,14 @@ def _add_blade(sums: np.ndarray, omega: float, v_axial: float, cos_psi: float, s
         ft_sum += f_t
         fx_moment += r[k] * f_x
         ft_moment += r[k] * f_t
+    _resolve(sums, fx_sum, ft_sum, fx_moment, ft_moment, cos_psi, sin_psi, rake)
+
+
+@njit(cache=True, inline="always")
+def _resolve(sums: np.ndarray, fx_sum: float, ft_sum: float, fx_moment: float,
+             ft_moment: float, cos_psi: float, sin_psi: float, rake: np.ndarray) -> None:
+    """Add a blade position's Σ f_x, Σ f_t, Σ r f_x, Σ r f_t, resolved in the hull axes (and
+    for rake), to the six load sums."""
     if rake[1] == 0.0:
         sums[0] += fx_sum
         sums[1] -= ft_sum * sin_psi
@@ -135,6 +144,49 @@ def _sum_revolution(omega: float, v_axial: float, collective: float, cyclic1: fl
                    v_axisymmetric, v_cos, v_sin, density, viscosity, speed_of_sound, airfoil,
                    rake)
     return sums
+
+
+@njit(cache=True)
+def _sum_revolution_and_slopes(omega: float, v_axial: float, collective: float, cyclic1: float,
+                               cyclic2: float, azimuth: np.ndarray, r: np.ndarray,
+                               chord: np.ndarray, twist: np.ndarray, radius: float,
+                               v_axisymmetric: np.ndarray, v_cos: float, v_sin: float,
+                               density: float, viscosity: float, speed_of_sound: float,
+                               airfoil: np.ndarray, rake: np.ndarray) -> tuple:
+    """:func:`_sum_revolution` (the same sums, bit for bit) for a QPROP section, and their
+    derivatives with respect to the harmonic inflow: ``slopes[0]`` ∂/∂v_cos, ``slopes[1]``
+    ∂/∂v_sin, each section's through-flow moving by (r/R) cos ψ and (r/R) sin ψ."""
+    sums = np.zeros(6)
+    slopes = np.zeros((2, 6))
+    forward, speed = omega >= 0.0, abs(omega)
+    density_per_viscosity, inverse_sound_speed, half_density = fluid_factors(
+        density, viscosity, speed_of_sound)
+    for i in range(azimuth.size):
+        cos_psi, sin_psi = math.cos(azimuth[i]), math.sin(azimuth[i])
+        blade_pitch = collective + cyclic1 * cos_psi + cyclic2 * sin_psi
+        harmonic = (v_cos * cos_psi + v_sin * sin_psi) / radius
+        fx_sum = ft_sum = fx_moment = ft_moment = 0.0
+        dfx_moment = dft_moment = dfx_second = dft_second = 0.0    # Σ r ∂f/∂U, Σ r² ∂f/∂U
+        for k in range(r.size):
+            v_through = v_axial + v_axisymmetric[k] + harmonic * r[k]
+            f_x, f_t, df_x, df_t = section_forces_and_slopes_at(
+                forward, speed * r[k], chord[k], v_through, blade_pitch + twist[k],
+                density_per_viscosity, inverse_sound_speed, half_density, airfoil)
+            fx_sum += f_x
+            ft_sum += f_t
+            fx_moment += r[k] * f_x
+            ft_moment += r[k] * f_t
+            r_dfx, r_dft = r[k] * df_x, r[k] * df_t
+            dfx_moment += r_dfx
+            dft_moment += r_dft
+            dfx_second += r[k] * r_dfx
+            dft_second += r[k] * r_dft
+        _resolve(sums, fx_sum, ft_sum, fx_moment, ft_moment, cos_psi, sin_psi, rake)
+        # ∂U/∂v_cos = (r/R) cos ψ, ∂U/∂v_sin = (r/R) sin ψ
+        for row, lever in ((0, cos_psi / radius), (1, sin_psi / radius)):
+            _resolve(slopes[row], lever * dfx_moment, lever * dft_moment, lever * dfx_second,
+                     lever * dft_second, cos_psi, sin_psi, rake)
+    return sums, slopes
 
 
 def _loads(rotor: Rotor, sums: np.ndarray, weight: float, omega: float) -> Loads:

@@ -36,6 +36,12 @@ Distribution = float | Sequence[tuple[float, float]]
 
 INCH = 0.0254
 
+# Slots of Rotor.kernel_constants: the rotor's scalars as the compiled kernels take them, each
+# computed once, with the arithmetic the Python formulas that use them had.
+(K_RADIUS, K_DR, K_ANNULUS_AREA, K_DISC_AREA, K_DENSITY, K_VISCOSITY, K_SOUND, K_N_BLADES,
+ K_LOAD_SCALE, K_MOMENT_SCALE, K_HUB_FACTOR_4, K_HUB_FACTOR_5, K_HALF_LIFT_SLOPE,
+ K_CHORD_MOMENT, K_TIP_LOSS, K_FD_FLOOR) = range(16)
+
 
 def _finite(name: str, value: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -94,6 +100,8 @@ class Rotor:
     airfoil_params: np.ndarray = field(init=False, repr=False, compare=False)
     azimuth_grid: np.ndarray = field(init=False, repr=False, compare=False)
     rake_factors: np.ndarray = field(init=False, repr=False, compare=False)
+    kernel_constants: np.ndarray = field(init=False, repr=False, compare=False)
+    station_table: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.n_blades, bool) or not isinstance(self.n_blades, int) \
@@ -139,6 +147,27 @@ class Rotor:
         object.__setattr__(self, "airfoil_params", self.airfoil.params)
         object.__setattr__(self, "azimuth_grid",
                            (2.0 * math.pi / self.n_azimuth) * np.arange(self.n_azimuth))
+        object.__setattr__(self, "station_table", np.array([r, chord, twist - twist_ref]))
+        object.__setattr__(self, "kernel_constants", self._kernel_constants())
+
+    def _kernel_constants(self) -> np.ndarray:
+        """The ``K_*`` slots: R, dr [m], swept annulus and disc areas [m2], the medium
+        (ρ [kg/m3], μ [Pa.s], a [m/s]), N_b, the revolution-average weight N_b/n_azimuth·dr [m],
+        the hub-moment scale ρπR³ [kg], 1 − (R_h/R)⁴ and 1 − (R_h/R)⁵ [1], ½N_b·CLα [1/rad],
+        Σ c r [m2], the tip-loss switch and the finite-difference floor 10⁻³R [m]."""
+        medium, hub_ratio = self.medium, self.hub_radius / self.radius
+        values = np.empty(16)
+        values[K_RADIUS], values[K_DR] = self.radius, self.dr
+        values[K_ANNULUS_AREA], values[K_DISC_AREA] = self.annulus_area, math.pi * self.radius ** 2
+        values[K_DENSITY], values[K_VISCOSITY] = medium.density, medium.viscosity
+        values[K_SOUND], values[K_N_BLADES] = medium.speed_of_sound, self.n_blades
+        values[K_LOAD_SCALE] = self.n_blades / self.n_azimuth * self.dr
+        values[K_MOMENT_SCALE] = medium.density * math.pi * self.radius ** 3
+        values[K_HUB_FACTOR_4], values[K_HUB_FACTOR_5] = 1.0 - hub_ratio ** 4, 1.0 - hub_ratio ** 5
+        values[K_HALF_LIFT_SLOPE] = 0.5 * self.n_blades * self.airfoil.cla
+        values[K_CHORD_MOMENT] = float(self.chord_at @ self.r)
+        values[K_TIP_LOSS], values[K_FD_FLOOR] = float(self.tip_loss), 1e-3 * self.radius
+        return values
 
     @property
     def annulus_area(self) -> float:

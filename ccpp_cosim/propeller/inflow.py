@@ -74,7 +74,17 @@ class InflowState:
 
 def area_mean(rotor: Rotor, values: np.ndarray) -> float:
     """Area-weighted mean of a per-station quantity over the swept annulus."""
-    return float(np.dot(values, rotor.r) * 2.0 * math.pi * rotor.dr / rotor.annulus_area)
+    return _area_mean(np.ascontiguousarray(values, dtype=float), rotor.r, rotor.dr,
+                      rotor.annulus_area)
+
+
+@njit(cache=True)
+def _area_mean(values: np.ndarray, r: np.ndarray, dr: float, annulus_area: float) -> float:
+    """Σ values·r·2π dr / A: :func:`area_mean` on the arrays (the compiled step's too)."""
+    total = 0.0
+    for k in range(r.size):
+        total += values[k] * r[k]
+    return total * 2.0 * math.pi * dr / annulus_area
 
 
 @njit(cache=True)
@@ -109,11 +119,24 @@ def _solve_stations(omega: float, v_axial: float, r: np.ndarray, chord: np.ndarr
                     pitch: np.ndarray, n_blades: int, radius: float, tip_loss: bool,
                     density: float, viscosity: float, speed_of_sound: float,
                     airfoil: np.ndarray, phi_guess: np.ndarray) -> np.ndarray:
-    phi_out = np.empty(r.size)
+    phi = phi_guess.copy()
+    _solve_stations_into(omega, v_axial, r, chord, pitch, n_blades, radius, tip_loss, density,
+                         viscosity, speed_of_sound, airfoil, phi)
+    return phi
+
+
+@njit(cache=True)
+def _solve_stations_into(omega: float, v_axial: float, r: np.ndarray, chord: np.ndarray,
+                         pitch: np.ndarray, n_blades: int, radius: float, tip_loss: bool,
+                         density: float, viscosity: float, speed_of_sound: float,
+                         airfoil: np.ndarray, phi_out: np.ndarray) -> None:
+    """The station roots into ``phi_out`` [rad], which holds the warm start on entry (nan:
+    none) and is overwritten station by station."""
     forward, speed = omega >= 0.0, abs(omega)
     density_per_viscosity, inverse_sound_speed, half_density = fluid_factors(
         density, viscosity, speed_of_sound)
     for k in range(r.size):
+        guess = phi_out[k]
         speed_t = speed * r[k]
         phi0 = math.atan2(v_axial, speed_t)
         phi_out[k] = phi0
@@ -131,7 +154,7 @@ def _solve_stations(omega: float, v_axial: float, r: np.ndarray, chord: np.ndarr
             a, b = phi0, 0.5 * math.pi - PHI_EDGE
         else:
             a, b = -0.5 * math.pi + PHI_EDGE, phi0
-        root = _warm_root(a, b, phi_guess[k], args)
+        root = _warm_root(a, b, guess, args)
         if not math.isnan(root):
             phi_out[k] = root
             continue
@@ -144,7 +167,6 @@ def _solve_stations(omega: float, v_axial: float, r: np.ndarray, chord: np.ndarr
         if fa * fb > 0.0:
             continue
         phi_out[k] = _brent(a, b, fa, fb, args)
-    return phi_out
 
 
 @njit(cache=True)
@@ -268,10 +290,16 @@ def induced_from_phi(rotor: Rotor, omega: float, v_axial: float, phi: np.ndarray
 @njit(cache=True)
 def _induced(speed: float, v_axial: float, r: np.ndarray, phi: np.ndarray) -> np.ndarray:
     out = np.empty(r.size)
+    _induced_into(speed, v_axial, r, phi, out)
+    return out
+
+
+@njit(cache=True)
+def _induced_into(speed: float, v_axial: float, r: np.ndarray, phi: np.ndarray,
+                  out: np.ndarray) -> None:
     for k in range(r.size):
         speed_t = speed * r[k]
         out[k] = 0.0 if speed_t < STILL_SECTION_SPEED else speed_t * math.tan(phi[k]) - v_axial
-    return out
 
 
 def axisymmetric_inflow(rotor: Rotor, omega: float, v_axial: float,

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from ccpp_cosim.model import ModelError
 from ccpp_cosim.propeller import pitt_peters
@@ -41,8 +42,18 @@ def blade_azimuths(n_blades: int, shaft_angle: float) -> np.ndarray:
 
 def blade_pitch_from_settings(azimuth: np.ndarray, collective: float, cyclic1: float,
                               cyclic2: float) -> np.ndarray:
-    """Eq. (1): pitch [rad] of blades at ``azimuth`` [rad] for settings in rad."""
-    return collective + cyclic1 * np.cos(azimuth) + cyclic2 * np.sin(azimuth)
+    """Eq. (1): pitch [rad] of blades at ``azimuth`` [rad] (1-D) for settings in rad."""
+    azimuth = np.ascontiguousarray(azimuth, dtype=float)
+    pitch = np.empty(azimuth.size)
+    _blade_pitch_into(azimuth, float(collective), float(cyclic1), float(cyclic2), pitch)
+    return pitch
+
+
+@njit(cache=True)
+def _blade_pitch_into(azimuth: np.ndarray, collective: float, cyclic1: float, cyclic2: float,
+                      pitch: np.ndarray) -> None:
+    for i in range(azimuth.size):
+        pitch[i] = collective + cyclic1 * math.cos(azimuth[i]) + cyclic2 * math.sin(azimuth[i])
 
 
 def settings_from_blade_pitch(azimuth: np.ndarray,
@@ -51,17 +62,26 @@ def settings_from_blade_pitch(azimuth: np.ndarray,
     ``azimuth`` [rad]: the discrete Fourier coefficients, exact for N_b ≥ 3 equally spaced
     blades. Two blades determine only the cyclic component along the blade axis: the
     minimum-norm choice is returned. One blade: collective only."""
-    n = len(blade_pitch)
-    # np.mean's own arithmetic (the pairwise sum, then one division), without its overhead.
-    collective = float(np.add.reduce(np.asarray(blade_pitch, dtype=float))) / n
+    return _settings_from_pitch(np.ascontiguousarray(azimuth, dtype=float),
+                                np.ascontiguousarray(blade_pitch, dtype=float))
+
+
+@njit(cache=True)
+def _settings_from_pitch(azimuth: np.ndarray, blade_pitch: np.ndarray) -> tuple:
+    n = blade_pitch.size
+    total = cosine = sine = 0.0
+    for i in range(n):
+        total += blade_pitch[i]
+        cosine += blade_pitch[i] * math.cos(azimuth[i])
+        sine += blade_pitch[i] * math.sin(azimuth[i])
+    collective = total / n
     if n == 1:
         return collective, 0.0, 0.0
     if n == 2:
-        half_difference = 0.5 * float(blade_pitch[0] - blade_pitch[1])
+        half_difference = 0.5 * (blade_pitch[0] - blade_pitch[1])
         return (collective, half_difference * math.cos(azimuth[0]),
                 half_difference * math.sin(azimuth[0]))
-    return (collective, 2.0 / n * float(blade_pitch @ np.cos(azimuth)),
-            2.0 / n * float(blade_pitch @ np.sin(azimuth)))
+    return collective, 2.0 / n * cosine, 2.0 / n * sine
 
 
 def averaged_with_inflow(rotor: Rotor, omega: float, v_axial: float, collective: float,
@@ -105,9 +125,11 @@ def harmonic_warm_start(previous: pitt_peters.HarmonicSolution, previous_omega: 
     starting point of the solve at ``omega`` [rad/s]: at fixed settings and advance speed the
     harmonic inflow goes with the blade speed Ωr and so does the slope of the hub-moment forcing
     with respect to it, so both are scaled by ω/ω_previous. Replaying the default closed loop,
-    that takes 1.9 evaluations per solve against 2.5 from the unscaled point (scaling by the
-    change of the mean inflow instead is worse than not scaling, when the collective moves); the
-    result is the same to the solver's tolerance."""
+    that took the quasi-Newton solve 1.9 evaluations per solve against 2.5 from the unscaled
+    point (scaling by the change of the mean inflow instead is worse than not scaling, when the
+    collective moves); the Newton solve of QPROP sections, which computes its own Jacobian, starts
+    from the scaled x and needs 1.24 evaluations per step there. The result is the same to the
+    solver's tolerance."""
     k = 1.0
     if previous_omega is not None and previous_omega * omega > 0.0:
         k = omega / previous_omega

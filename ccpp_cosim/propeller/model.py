@@ -20,13 +20,19 @@ Parameters: ``rotor`` preset (0 underwater CCPP, 1 thesis bench, 2 custom from `
 ``azimuth_points``, ``tip_loss``, ``inflow_model`` (0 steady, 1 dynamic Pitt–Peters),
 ``pitch_input``, ``resolve_tolerance`` (opt-in reuse of the steady solution, below).
 
-Speed. The steady inflow and the revolution averages are re-solved whenever omega, v_axial or
-the settings change at all (exact; in a closed loop the speed creeps every step, so that is every
-step, and it is most of the step's cost). ``resolve_tolerance`` > 0 reuses the last solution while omega and v_axial stay
-within that fraction of the tip-plus-advance speed |ω|R + |V| and the settings within that many
-radians of the inputs it was solved for; the instantaneous loads still follow the current speed,
-angle and pitch in that inflow. It changes results (by about the tolerance, relatively) and is
-off by default.
+Speed. A step is one compiled call (:mod:`step_kernel`) on arrays allocated at initialisation;
+the outputs are copied to the attributes in one dictionary update. The steady inflow and the
+revolution averages are re-solved whenever omega, v_axial or the settings change at all (exact;
+in a closed loop the speed creeps every step, so that is every step, and it is most of the
+step's cost): the station roots warm-started from the last ones, the harmonics by Newton's method
+with the analytic Jacobian, one evaluation of the revolution average (with its derivatives) when
+the warm start is close (fmus/propeller/README.md, "Speed"). ``resolve_tolerance`` > 0 reuses
+the last solution while omega and v_axial stay within that fraction of the tip-plus-advance
+speed |ω|R + |V| and the settings within that many radians of the inputs it was solved for; the
+instantaneous loads still follow the current speed, angle and pitch in that inflow. It changes
+results (by about the tolerance, relatively) and is off by default. ``stations`` and
+``azimuth_points`` are bounded (``STATIONS_RANGE``, ``AZIMUTH_POINTS_RANGE``) so that a step
+costs milliseconds at most.
 
 Dynamic inflow (:mod:`pitt_peters`): the mean state lags the momentum solution exactly; the two
 harmonic states are driven by the revolution-averaged hub moments (a disc model: it carries the
@@ -39,21 +45,25 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from ccpp_cosim.model import Model, ModelError, boolean, integer, real
+from ccpp_cosim.model import Model, ModelError, boolean, integer, real, values_getter
 from ccpp_cosim.propeller import loads as propeller_loads
-from ccpp_cosim.propeller import pitt_peters
+from ccpp_cosim.propeller import step_kernel
 from ccpp_cosim.propeller.airfoil import (neuralfoil_naca0009, symmetric_naca0009,
                                           thesis_naca0009)
-from ccpp_cosim.propeller.elements import Loads, summed_loads
 from ccpp_cosim.propeller.geometry import PRESETS, Rotor
-from ccpp_cosim.propeller.inflow import InflowState
 from ccpp_cosim.propeller.medium import Medium
+from ccpp_cosim.propeller.step_kernel import LOAD_NAMES, MAX_SUBSTEPS  # noqa: F401 (public)
 
-LOAD_NAMES = ("thrust", "force_y", "force_z", "torque", "moment_y", "moment_z", "power")
 MAX_PITCH_INPUTS = 4
-MAX_SUBSTEPS = 100
+#: Radial elements per blade and azimuth points of the revolution average the model accepts:
+#: the step's cost grows with their product (about 40 ns per section and evaluation, a few
+#: evaluations per step), so the bounds keep a step within milliseconds.
+STATIONS_RANGE = (20, 200)
+AZIMUTH_POINTS_RANGE = (8, 256)
+INPUT_NAMES = ("omega", "shaft_angle", "v_axial", "blade_pitch_1", "blade_pitch_2",
+               "blade_pitch_3", "blade_pitch_4", "collective", "cyclic1", "cyclic2")
+_INPUTS = values_getter(INPUT_NAMES)
+SETTING_NAMES = ("collective", "cyclic1", "cyclic2")
 _LOAD_UNITS = {"thrust": "N", "force_y": "N", "force_z": "N", "torque": "N.m",
                "moment_y": "N.m", "moment_z": "N.m", "power": "W"}
 _LOAD_TEXT = {"thrust": "axial thrust, positive forward", "force_y": "side force along +y",
@@ -105,9 +115,9 @@ class Propeller(Model):
         real("chord", "parameter", 0.04, "m", "constant chord (rotor = 2)"),
         real("washout", "parameter", 0.0, "deg", "root-to-tip twist decrease, linear (rotor = 2)"),
         real("pitch_ref_station", "parameter", 0.7, "1", "r/R of the blade pitch (rotor = 2)"),
-        integer("stations", "parameter", 24, "radial blade elements per blade (>= 20)"),
+        integer("stations", "parameter", 24, "radial blade elements per blade (20 to 200)"),
         integer("azimuth_points", "parameter", 16, "azimuth points of the revolution average "
-                "(multiple of 4)"),
+                "(multiple of 4, 8 to 256)"),
         boolean("tip_loss", "parameter", True, "Prandtl tip loss"),
         real("rake", "parameter", 0.0, "deg", "blade rake angle, positive aft (the presets: 0)"),
         integer("inflow_model", "parameter", 0, "inflow: 0 steady, 1 dynamic Pitt-Peters"),
@@ -159,128 +169,36 @@ class Propeller(Model):
 
     def initialize(self, start_time: float) -> None:
         self.require_non_negative("resolve_tolerance")
+        self.require_range("stations", *STATIONS_RANGE)
+        self.require_range("azimuth_points", *AZIMUTH_POINTS_RANGE)
         self._inflow_model = self._choice("inflow_model", range(2))
         self._pitch_input = self._choice("pitch_input", range(2))
-        self.rotor_geometry = self.build_rotor()
-        if self._pitch_input == 0 and self.rotor_geometry.n_blades > MAX_PITCH_INPUTS:
+        self.rotor_geometry = rotor = self.build_rotor()
+        if self._pitch_input == 0 and rotor.n_blades > MAX_PITCH_INPUTS:
             raise ModelError(f"pitch_input = 0 needs n_blades <= {MAX_PITCH_INPUTS}, the rotor "
-                             f"has {self.rotor_geometry.n_blades}")
-        self._steady_key: tuple | None = None
-        self._steady: tuple[InflowState, Loads] | None = None
-        self._eq_key: tuple | None = None
-        self._eq: pitt_peters.Equilibrium | None = None
-        self._harmonics: pitt_peters.HarmonicSolution | None = None
-        n_blades = self.rotor_geometry.n_blades
+                             f"has {rotor.n_blades}")
+        state, stations, blades, self._out = step_kernel.new_state(rotor.n_stations,
+                                                                   rotor.n_blades)
         # blade_azimuths(n_blades, shaft_angle) is shaft_angle + these offsets [rad].
-        self._azimuth_offsets = propeller_loads.blade_azimuths(n_blades, 0.0)
-        self._pitch_names = tuple(f"blade_pitch_{i + 1}" for i in range(n_blades))
-        self._inflow_mean: tuple[InflowState | None, float] = (None, 0.0)
-        self.require_finite_inputs()
-        pitch, settings = self._pitch_and_settings()
-        inflow, averaged = self._steady_solution(settings)
-        self._state = (inflow.mean(self.rotor_geometry), inflow.v_cos, inflow.v_sin)
-        self._update_outputs(pitch, settings, inflow, averaged)
-
-    # ---- per step -----------------------------------------------------------------------
-
-    def _pitch_and_settings(self) -> tuple[np.ndarray, tuple[float, float, float]]:
-        """Blade pitches [rad] and (collective, cyclic1, cyclic2) [rad] from the inputs."""
-        azimuth = self.shaft_angle + self._azimuth_offsets
-        self._azimuth = azimuth
-        if self._pitch_input == 0:
-            pitch = np.array([getattr(self, name) for name in self._pitch_names])
-            return pitch, propeller_loads.settings_from_blade_pitch(azimuth, pitch)
-        settings = (math.radians(self.collective), math.radians(self.cyclic1),
-                    math.radians(self.cyclic2))
-        return propeller_loads.blade_pitch_from_settings(azimuth, *settings), settings
-
-    def _steady_solution(self, settings: tuple[float, float, float]) -> tuple[InflowState, Loads]:
-        """Steady inflow and averaged loads, recomputed only when the inputs change, and
-        warm-started from the previous harmonic solution."""
-        key = (self.omega, self.v_axial, *settings)
-        if (key != self._steady_key or self._steady is None) and not self._close_to_solved(key):
-            inflow, averaged, eq, self._harmonics = propeller_loads.steady_solution(
-                self.rotor_geometry, self.omega, self.v_axial, *settings,
-                previous=self._harmonics, previous_equilibrium=self._eq,
-                previous_omega=None if self._steady_key is None else self._steady_key[0])
-            self._steady_key, self._steady = key, (inflow, averaged)
-            self._eq_key, self._eq = key[:3], eq
-            # inflow.mean(rotor) is area_mean of eq.v_b, which the equilibrium holds already.
-            self._inflow_mean = (inflow, eq.v_mean)
-        return self._steady
-
-    def _close_to_solved(self, key: tuple) -> bool:
-        """With ``resolve_tolerance`` > 0: True if the inputs ``key`` (omega, v_axial, settings)
-        are within the tolerance of those of the last steady solve (its solution is reused)."""
-        tolerance = self.resolve_tolerance
-        if tolerance == 0.0 or self._steady_key is None:
-            return False
-        omega, v_axial, *settings = self._steady_key
-        speed = abs(omega) * self.rotor_geometry.radius + abs(v_axial)
-        moved = max(abs(key[0] - omega) * self.rotor_geometry.radius, abs(key[1] - v_axial))
-        return (moved <= tolerance * speed
-                and all(abs(a - b) <= tolerance for a, b in zip(key[2:], settings)))
-
-    def _equilibrium(self, collective: float) -> pitt_peters.Equilibrium:
-        key = (self.omega, self.v_axial, collective)
-        if key != self._eq_key or self._eq is None:
-            self._eq = pitt_peters.equilibrium(self.rotor_geometry, self.omega, self.v_axial,
-                                               collective, self._eq)
-            self._eq_key = key
-        return self._eq
-
-    def _advance_dynamic_inflow(self, settings: tuple[float, float, float],
-                                dt: float) -> tuple[InflowState, Loads]:
-        """Integrate the Pitt–Peters states over ``dt``; the inflow and averaged loads after."""
-        rotor = self.rotor_geometry
-        eq = self._equilibrium(settings[0])
-        rate = pitt_peters.harmonic_rate(rotor, self.omega, self.v_axial, self._state)
-        n_sub = max(1, math.ceil(2.0 * rate * dt))
-        if n_sub > MAX_SUBSTEPS:
-            inflow, averaged = self._steady_solution(settings)
-            self._state = (inflow.mean(rotor), inflow.v_cos, inflow.v_sin)
-            return inflow, averaged
-        h = dt / n_sub
-        averaged = self._averaged(settings, pitt_peters.applied_inflow(eq, self._state))
-        for _ in range(n_sub):
-            v0 = pitt_peters.advance_mean(rotor, self.omega, self.v_axial, self._state[0], eq, h)
-            rate_cos, rate_sin = pitt_peters.harmonic_derivatives(rotor, self.v_axial,
-                                                                  self._state, averaged)
-            self._state = (v0, self._state[1] + h * rate_cos, self._state[2] + h * rate_sin)
-            inflow = pitt_peters.applied_inflow(eq, self._state)
-            averaged = self._averaged(settings, inflow)
-        return inflow, averaged
-
-    def _averaged(self, settings: tuple[float, float, float], inflow: InflowState) -> Loads:
-        return propeller_loads.averaged_with_inflow(self.rotor_geometry, self.omega,
-                                                    self.v_axial, *settings, inflow)
+        offsets = propeller_loads.blade_azimuths(rotor.n_blades, 0.0)
+        self._arrays = (rotor.kernel_constants, rotor.station_table, rotor.azimuth_grid,
+                        rotor.airfoil_params, rotor.rake_factors, offsets, state, stations,
+                        blades, self._out)
+        self._advance(0.0, True)
 
     def step(self, t: float, dt: float) -> None:
-        self.require_finite_inputs()
-        pitch, settings = self._pitch_and_settings()
-        if self._inflow_model == 0:
-            inflow, averaged = self._steady_solution(settings)
-        else:
-            inflow, averaged = self._advance_dynamic_inflow(settings, dt)
-        self._update_outputs(pitch, settings, inflow, averaged)
+        self._advance(dt, False)
 
-    def _update_outputs(self, pitch: np.ndarray, settings: tuple[float, float, float],
-                        inflow: InflowState, averaged: Loads) -> None:
-        rotor = self.rotor_geometry
-        # loads.instantaneous without its argument checks: the inputs were checked above.
-        now = summed_loads(rotor, self.omega, self.v_axial, self._azimuth, pitch, inflow, 1.0)
-        (self.thrust, self.force_y, self.force_z, self.torque, self.moment_y, self.moment_z,
-         self.power) = (now.thrust, now.force_y, now.force_z, now.torque, now.moment_y,
-                        now.moment_z, now.power)
-        (self.thrust_mean, self.force_y_mean, self.force_z_mean, self.torque_mean,
-         self.moment_y_mean, self.moment_z_mean, self.power_mean) = (
-            averaged.thrust, averaged.force_y, averaged.force_z, averaged.torque,
-            averaged.moment_y, averaged.moment_z, averaged.power)
-        if self._inflow_mean[0] is not inflow:       # the same field while the inputs hold
-            self._inflow_mean = (inflow, inflow.mean(rotor))
-        self.v_induced_mean = self._inflow_mean[1]
-        self.v_induced_cos = inflow.v_cos
-        self.v_induced_sin = inflow.v_sin
-        self.collective_used, self.cyclic1_used, self.cyclic2_used = (math.degrees(s)
-                                                                      for s in settings)
-
+    def _advance(self, dt: float, initial: bool) -> None:
+        """The compiled step (:mod:`step_kernel`), then its outputs as attributes."""
+        status = step_kernel.propeller_step(*_INPUTS(self), dt, initial, self._inflow_model,
+                                            self._pitch_input, self.resolve_tolerance,
+                                            *self._arrays)
+        if status == step_kernel.NON_FINITE_INPUT:
+            self.require_finite_inputs()
+        if status == step_kernel.NON_FINITE_SETTINGS:
+            settings = self._out[step_kernel.OUT_SETTINGS:].tolist()
+            name, value = next((n, v) for n, v in zip(SETTING_NAMES, settings)
+                               if not math.isfinite(v))
+            raise ModelError(f"{name} = {value!r} rad is not finite (from the blade pitches)")
+        self.__dict__.update(zip(step_kernel.OUTPUT_NAMES, self._out.tolist()))

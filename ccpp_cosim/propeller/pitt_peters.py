@@ -43,13 +43,19 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ccpp_cosim.propeller.elements import Loads, _sum_revolution
-from ccpp_cosim.propeller.geometry import Rotor
+from ccpp_cosim.propeller.airfoil import TABLE_START
+from ccpp_cosim.propeller.elements import Loads, _sum_revolution, _sum_revolution_and_slopes
+from ccpp_cosim.propeller.geometry import (K_ANNULUS_AREA, K_CHORD_MOMENT, K_DISC_AREA, K_DR,
+                                           K_HALF_LIFT_SLOPE, K_HUB_FACTOR_4, K_HUB_FACTOR_5,
+                                           K_MOMENT_SCALE, K_RADIUS, Rotor)
 from ccpp_cosim.propeller.inflow import InflowState, area_mean, induced_from_phi, solve_phi
 
 APPARENT_MASS = (8.0 / (3.0 * math.pi), 16.0 / (45.0 * math.pi), 16.0 / (45.0 * math.pi))
 HARMONIC_TOLERANCE = 1e-9     # relative change of the harmonic inflow at convergence
 MAX_NEWTON = 12
+#: Newton steps up to this fraction of |x| (v_cos, v_sin) are taken without evaluating again
+#: (:func:`_steady_harmonics_newton`).
+LINEAR_STEP = 3e-5
 
 
 @dataclass(frozen=True)
@@ -82,25 +88,42 @@ Matrix2 = tuple[float, float, float, float]
 def gain_coefficients(rotor: Rotor, v_axial: float, v0: float) -> Pair:
     """(mass-flow term [m/s], amplitude factor [1]) of K_h = term + factor·√(v_cos² + v_sin²)
     for mean inflow ``v0`` [m/s] (see the module docstring)."""
-    hub_ratio = rotor.hub_radius / rotor.radius
+    return _gain_coefficients(rotor.kernel_constants, float(v_axial), float(v0))
+
+
+@njit(cache=True)
+def _gain_coefficients(constants: np.ndarray, v_axial: float, v0: float) -> Pair:
+    """:func:`gain_coefficients` on the rotor's ``kernel_constants``."""
     mass_flow = abs(v_axial + v0) + abs(v0)
-    return (0.5 * mass_flow * (1.0 - hub_ratio ** 4),
-            16.0 / (15.0 * math.pi) * (1.0 - hub_ratio ** 5))
+    return (0.5 * mass_flow * constants[K_HUB_FACTOR_4],
+            16.0 / (15.0 * math.pi) * constants[K_HUB_FACTOR_5])
 
 
 def harmonic_gain(rotor: Rotor, v_axial: float, v0: float, harmonics: Pair) -> float:
     """K_h [m/s]: the first-harmonic momentum gain (see the module docstring) for mean inflow
     ``v0`` [m/s] and harmonic amplitudes ``harmonics`` = (v_cos, v_sin) [m/s]."""
-    mass_flow_gain, amplitude_gain = gain_coefficients(rotor, v_axial, v0)
-    # √(a² + b²) rather than math.hypot: the compiled solve repeats it bit for bit.
-    amplitude = math.sqrt(harmonics[0] * harmonics[0] + harmonics[1] * harmonics[1])
-    return mass_flow_gain + amplitude_gain * amplitude
+    return _harmonic_gain(rotor.kernel_constants, float(v_axial), float(v0),
+                          float(harmonics[0]), float(harmonics[1]))
+
+
+@njit(cache=True)
+def _harmonic_gain(constants: np.ndarray, v_axial: float, v0: float, v_cos: float,
+                   v_sin: float) -> float:
+    mass_flow_gain, amplitude_gain = _gain_coefficients(constants, v_axial, v0)
+    # √(a² + b²) rather than math.hypot: the compiled solve (_newton_step) repeats it.
+    return mass_flow_gain + amplitude_gain * math.sqrt(v_cos * v_cos + v_sin * v_sin)
 
 
 def harmonic_forcing(rotor: Rotor, loads: Loads) -> Pair:
     """(M_c, M_s)/(ρπR³) [m²/s²]: the first-harmonic thrust moments, normalised."""
-    scale = rotor.medium.density * math.pi * rotor.radius ** 3
-    return -loads.moment_z / scale, loads.moment_y / scale
+    return _harmonic_forcing(rotor.kernel_constants, float(loads.moment_y),
+                             float(loads.moment_z))
+
+
+@njit(cache=True)
+def _harmonic_forcing(constants: np.ndarray, moment_y: float, moment_z: float) -> Pair:
+    scale = constants[K_MOMENT_SCALE]
+    return -moment_z / scale, moment_y / scale
 
 
 @dataclass(frozen=True)
@@ -113,6 +136,10 @@ class HarmonicSolution:
     loads: Loads
     jacobian: Matrix2
 
+
+_NO_PAIR = (0.0, 0.0)
+#: No forcing Jacobian known (the first solve's, when its guess solves exactly).
+_NO_MATRIX = (0.0, 0.0, 0.0, 0.0)
 
 # Status of a quasi-Newton step (_newton_step).
 _STEP, _CONVERGED, _SINGULAR, _SOLVED = range(4)
@@ -228,16 +255,18 @@ def _steady_harmonics_revolution(omega: float, v_axial: float, collective: float
                                  fd_floor: float, rake: np.ndarray) -> tuple:
     """:func:`steady_harmonics` for the revolution average, compiled. ``guess`` (v_cos, v_sin)
     and ``jacobian`` (a11, a12, a21, a22) are used when their flags say so. Returns
-    (v_cos, v_sin, loads (6), forcing jacobian (4))."""
+    (v_cos, v_sin, loads (6), forcing jacobian (4), revolution evaluations)."""
     args = (omega, v_axial, collective, cyclic1, cyclic2, azimuth, r, chord, twist, radius,
             v_b, density, viscosity, speed_of_sound, airfoil, load_scale, moment_scale, rake)
     x0, x1 = (guess[0], guess[1]) if has_guess else (0.0, 0.0)
     loads, f0, f1 = _revolution_forcing(x0, x1, *args)
+    evaluations = 1
     jac = jacobian
     if not has_jacobian:
         if _newton_step(jac, f0, f1, x0, x1, mass_flow_gain, amplitude_gain)[2] == _SOLVED:
-            return x0, x1, loads, jac
+            return x0, x1, loads, jac, evaluations
         jac = _fd_forcing_jacobian(x0, x1, f0, f1, fd_floor, args)
+        evaluations += 2
     status = _STEP
     for attempt in range(2):
         for _ in range(MAX_NEWTON):
@@ -246,12 +275,14 @@ def _steady_harmonics_revolution(omega: float, v_axial: float, collective: float
                 break
             x0, x1 = x0 + d1, x1 + d2
             loads, n0, n1 = _revolution_forcing(x0, x1, *args)
+            evaluations += 1
             jac = _broyden_update(jac, d1, d2, f0, f1, n0, n1)
             f0, f1 = n0, n1
         if status != _STEP or attempt:
             break
         jac = _fd_forcing_jacobian(x0, x1, f0, f1, fd_floor, args)   # as steady_harmonics
-    return x0, x1, loads, jac
+        evaluations += 2
+    return x0, x1, loads, jac, evaluations
 
 
 @njit(cache=True)
@@ -265,6 +296,72 @@ def _fd_forcing_jacobian(x0: float, x1: float, f0: float, f1: float, fd_floor: f
     return ((a0 - f0) / step, (b0 - f0) / step, (a1 - f1) / step, (b1 - f1) / step)
 
 
+@njit(cache=True)
+def _steady_harmonics_newton(omega: float, v_axial: float, collective: float, cyclic1: float,
+                             cyclic2: float, azimuth: np.ndarray, r: np.ndarray,
+                             chord: np.ndarray, twist: np.ndarray, radius: float,
+                             v_b: np.ndarray, density: float, viscosity: float,
+                             speed_of_sound: float, airfoil: np.ndarray, load_scale: float,
+                             moment_scale: float, mass_flow_gain: float,
+                             amplitude_gain: float, guess: Pair, rake: np.ndarray,
+                             linear_step: float) -> tuple:
+    """The steady harmonics by Newton's method with the analytic Jacobian (QPROP sections):
+    each evaluation gives the revolution-averaged loads and their derivatives with respect to
+    (v_cos, v_sin) (:func:`ccpp_cosim.propeller.elements._sum_revolution_and_slopes`), the gain
+    term's Jacobian is exact (:func:`_newton_step`). A step no larger than ``linear_step``
+    times |x| is taken without another evaluation: x + step, and the loads moved along their
+    derivatives, are then within the square of the step (relative) of the loads at x + step
+    (README of fmus/propeller, "Speed"). Returns (v_cos, v_sin, loads (6), forcing
+    Jacobian (4), evaluations) like :func:`_steady_harmonics_revolution`."""
+    x0, x1 = guess
+    scale = load_scale / moment_scale
+    loads, jacobian, iteration = np.zeros(6), _NO_MATRIX, 0
+    for iteration in range(2 * MAX_NEWTON):
+        sums, slopes = _sum_revolution_and_slopes(omega, v_axial, collective, cyclic1, cyclic2,
+                                                  azimuth, r, chord, twist, radius, v_b, x0,
+                                                  x1, density, viscosity, speed_of_sound,
+                                                  airfoil, rake)
+        loads = load_scale * sums
+        f0, f1 = -loads[5] / moment_scale, loads[4] / moment_scale
+        jacobian = (-scale * slopes[0, 5], -scale * slopes[1, 5], scale * slopes[0, 4],
+                    scale * slopes[1, 4])
+        d1, d2, status = _newton_step(jacobian, f0, f1, x0, x1, mass_flow_gain,
+                                      amplitude_gain)
+        if status == _SOLVED or status == _SINGULAR or iteration == 2 * MAX_NEWTON - 1:
+            break
+        if max(abs(d1), abs(d2)) <= linear_step * max(abs(x0 + d1), abs(x1 + d2), 1e-12):
+            for i in range(6):
+                loads[i] += load_scale * (slopes[0, i] * d1 + slopes[1, i] * d2)
+            return x0 + d1, x1 + d2, loads, jacobian, iteration + 1
+        x0, x1 = x0 + d1, x1 + d2
+    return x0, x1, loads, jacobian, iteration + 1
+
+
+@njit(cache=True)
+def _solve_harmonics(omega: float, v_axial: float, collective: float, cyclic1: float,
+                     cyclic2: float, azimuth: np.ndarray, r: np.ndarray, chord: np.ndarray,
+                     twist: np.ndarray, radius: float, v_b: np.ndarray, density: float,
+                     viscosity: float, speed_of_sound: float, airfoil: np.ndarray,
+                     load_scale: float, moment_scale: float, mass_flow_gain: float,
+                     amplitude_gain: float, has_guess: bool, guess: Pair, has_jacobian: bool,
+                     jacobian: Matrix2, fd_floor: float, rake: np.ndarray) -> tuple:
+    """The steady harmonics of a revolution average: Newton with the analytic Jacobian for
+    QPROP's section (:func:`_steady_harmonics_newton`), the quasi-Newton solve for a
+    tabulated polar (:func:`_steady_harmonics_revolution`, whose bilinear table has no
+    derivative coded). Arguments and result as the latter's."""
+    if airfoil.size <= TABLE_START:
+        return _steady_harmonics_newton(omega, v_axial, collective, cyclic1, cyclic2, azimuth,
+                                        r, chord, twist, radius, v_b, density, viscosity,
+                                        speed_of_sound, airfoil, load_scale, moment_scale,
+                                        mass_flow_gain, amplitude_gain,
+                                        guess if has_guess else (0.0, 0.0), rake, LINEAR_STEP)
+    return _steady_harmonics_revolution(omega, v_axial, collective, cyclic1, cyclic2, azimuth,
+                                        r, chord, twist, radius, v_b, density, viscosity,
+                                        speed_of_sound, airfoil, load_scale, moment_scale,
+                                        mass_flow_gain, amplitude_gain, has_guess, guess,
+                                        has_jacobian, jacobian, fd_floor, rake)
+
+
 def steady_harmonics_revolution(rotor: Rotor, omega: float, v_axial: float, collective: float,
                                 cyclic1: float, cyclic2: float, eq: Equilibrium,
                                 guess: Pair | None = None,
@@ -274,7 +371,7 @@ def steady_harmonics_revolution(rotor: Rotor, omega: float, v_axial: float, coll
     call (the same arithmetic, so the same result: the per-step solve of the co-simulation)."""
     medium = rotor.medium
     mass_flow_gain, amplitude_gain = gain_coefficients(rotor, v_axial, eq.v_mean)
-    x0, x1, loads, jac = _steady_harmonics_revolution(
+    x0, x1, loads, jac, _ = _solve_harmonics(
         float(omega), float(v_axial), float(collective), float(cyclic1), float(cyclic2),
         rotor.azimuth_grid, rotor.r, rotor.chord_at, rotor.twist_at, rotor.radius, eq.v_b,
         medium.density, medium.viscosity, medium.speed_of_sound, rotor.airfoil_params,
@@ -288,9 +385,6 @@ def steady_harmonics_revolution(rotor: Rotor, omega: float, v_axial: float, coll
                                             moment_z, torque * float(omega)), jac)
 
 
-_NO_PAIR = (0.0, 0.0)
-#: No forcing Jacobian known (the first solve's, when its guess solves exactly).
-_NO_MATRIX = (0.0, 0.0, 0.0, 0.0)
 
 
 def _finite_difference_jacobian(rotor: Rotor, averaged: Callable[[Pair], Loads], x: Pair,
@@ -305,31 +399,56 @@ def _finite_difference_jacobian(rotor: Rotor, averaged: Callable[[Pair], Loads],
 
 def thrust_slope(rotor: Rotor, omega: float) -> float:
     """k_T = −∂T/∂v0/(ρA) [m/s] of linear blade-element theory."""
-    return (0.5 * rotor.n_blades * rotor.airfoil.cla * abs(omega)
-            * float(rotor.chord_at @ rotor.r) * rotor.dr / rotor.annulus_area)
+    return _thrust_slope(rotor.kernel_constants, float(omega))
+
+
+@njit(cache=True)
+def _thrust_slope(constants: np.ndarray, omega: float) -> float:
+    return (constants[K_HALF_LIFT_SLOPE] * abs(omega) * constants[K_CHORD_MOMENT]
+            * constants[K_DR] / constants[K_ANNULUS_AREA])
 
 
 def mean_time_constant(rotor: Rotor, omega: float, v_axial: float, v0: float) -> float:
     """τ0 [s] of the mean inflow (inf when nothing moves)."""
-    rate = 2.0 * abs(v_axial + v0) + thrust_slope(rotor, omega)
-    return math.inf if rate == 0.0 else APPARENT_MASS[0] * rotor.radius / rate
+    return _mean_time_constant(rotor.kernel_constants, float(omega), float(v_axial), float(v0))
+
+
+@njit(cache=True)
+def _mean_time_constant(constants: np.ndarray, omega: float, v_axial: float,
+                        v0: float) -> float:
+    rate = 2.0 * abs(v_axial + v0) + _thrust_slope(constants, omega)
+    return math.inf if rate == 0.0 else APPARENT_MASS[0] * constants[K_RADIUS] / rate
 
 
 def advance_mean(rotor: Rotor, omega: float, v_axial: float, v0: float, eq: Equilibrium,
                  dt: float) -> float:
     """v0 [m/s] after ``dt`` [s] of the mean-inflow lag toward v̄_b (exact for frozen τ0)."""
-    tau = mean_time_constant(rotor, omega, v_axial, v0)
-    return eq.v_mean + (v0 - eq.v_mean) * math.exp(-dt / tau)
+    return _advance_mean(rotor.kernel_constants, float(omega), float(v_axial), float(v0),
+                         float(eq.v_mean), float(dt))
+
+
+@njit(cache=True)
+def _advance_mean(constants: np.ndarray, omega: float, v_axial: float, v0: float,
+                  v_mean: float, dt: float) -> float:
+    tau = _mean_time_constant(constants, omega, v_axial, v0)
+    return v_mean + (v0 - v_mean) * math.exp(-dt / tau)
 
 
 def harmonic_derivatives(rotor: Rotor, v_axial: float, state: tuple[float, float, float],
                          loads: Loads) -> Pair:
     """d(v_cos, v_sin)/dt [m/s²] for the revolution-averaged ``loads`` at inflow ``state``
     = (v0, v_cos, v_sin) [m/s]."""
-    gain = harmonic_gain(rotor, v_axial, state[0], state[1:])
-    forcing = harmonic_forcing(rotor, loads)
-    inertia = APPARENT_MASS[1] * rotor.radius
-    return (forcing[0] - gain * state[1]) / inertia, (forcing[1] - gain * state[2]) / inertia
+    return _harmonic_derivatives(rotor.kernel_constants, float(v_axial), *map(float, state),
+                                 float(loads.moment_y), float(loads.moment_z))
+
+
+@njit(cache=True)
+def _harmonic_derivatives(constants: np.ndarray, v_axial: float, v0: float, v_cos: float,
+                          v_sin: float, moment_y: float, moment_z: float) -> Pair:
+    gain = _harmonic_gain(constants, v_axial, v0, v_cos, v_sin)
+    forcing_cos, forcing_sin = _harmonic_forcing(constants, moment_y, moment_z)
+    inertia = APPARENT_MASS[1] * constants[K_RADIUS]
+    return (forcing_cos - gain * v_cos) / inertia, (forcing_sin - gain * v_sin) / inertia
 
 
 def harmonic_rate(rotor: Rotor, omega: float, v_axial: float,
@@ -337,9 +456,17 @@ def harmonic_rate(rotor: Rotor, omega: float, v_axial: float,
     """An upper estimate of the harmonic states' decay rate [1/s] at ``state`` = (v0, v_cos,
     v_sin) [m/s], blade-element feedback of linear theory included (explicit sub-steps are kept
     below 0.5/rate; the amplitude-dependent part of K_h counts twice, as its slope does)."""
-    feedback = thrust_slope(rotor, omega) * rotor.annulus_area / (math.pi * rotor.radius ** 2)
-    gain = harmonic_gain(rotor, v_axial, state[0], (2.0 * state[1], 2.0 * state[2]))
-    return (gain + feedback) / (APPARENT_MASS[1] * rotor.radius)
+    return _harmonic_rate(rotor.kernel_constants, float(omega), float(v_axial),
+                          *map(float, state))
+
+
+@njit(cache=True)
+def _harmonic_rate(constants: np.ndarray, omega: float, v_axial: float, v0: float,
+                   v_cos: float, v_sin: float) -> float:
+    feedback = (_thrust_slope(constants, omega) * constants[K_ANNULUS_AREA]
+                / constants[K_DISC_AREA])
+    gain = _harmonic_gain(constants, v_axial, v0, 2.0 * v_cos, 2.0 * v_sin)
+    return (gain + feedback) / (APPARENT_MASS[1] * constants[K_RADIUS])
 
 
 def applied_inflow(eq: Equilibrium, state: tuple[float, float, float]) -> InflowState:

@@ -22,7 +22,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ccpp_cosim.propeller.airfoil import qprop_coefficients_inline
+from ccpp_cosim.propeller.airfoil import (qprop_coefficients_and_slopes,
+                                          qprop_coefficients_inline)
 
 
 @njit(cache=True, inline="always")
@@ -77,3 +78,34 @@ def section_forces(omega: float, r: float, chord: float, v_through: float, pitch
         density, viscosity, speed_of_sound)
     return section_forces_at(omega >= 0.0, abs(omega) * r, chord, v_through, pitch,
                              density_per_viscosity, inverse_sound_speed, half_density, airfoil)
+
+
+@njit(cache=True, inline="always")
+def section_forces_and_slopes_at(forward: bool, speed_t: float, chord: float,
+                                 v_through: float, local_pitch: float,
+                                 density_per_viscosity: float, inverse_sound_speed: float,
+                                 half_density: float, airfoil: np.ndarray) -> tuple:
+    """(f_x, f_t, ∂f_x/∂U, ∂f_t/∂U) [N/m, N/m, N.s/m2, N.s/m2]: :func:`section_forces_at`
+    for a QPROP section (not a table) and the forces' derivatives with respect to the axial
+    through-flow U = ``v_through``, by the chain rule: ∂α/∂U = −|u_t|/W², ∂ln W/∂U = U/W²
+    (:func:`ccpp_cosim.propeller.airfoil.qprop_coefficients_and_slopes`)."""
+    w = math.sqrt(speed_t * speed_t + v_through * v_through)
+    alpha = (local_pitch if forward else -local_pitch) - math.atan2(v_through, speed_t)
+    cl, cd, dcl_dalpha, dcl_dlog_w, dcd_dalpha, dcd_dlog_w = qprop_coefficients_and_slopes(
+        alpha, w * chord * density_per_viscosity, w * inverse_sound_speed, airfoil)
+    half_rho_c_w = half_density * chord * w
+    axial = cl * speed_t - cd * v_through
+    quadrature = cl * v_through + cd * speed_t
+    f_x = half_rho_c_w * axial
+    f_q = half_rho_c_w * quadrature
+    if w == 0.0:
+        return f_x, (-f_q if forward else f_q), 0.0, 0.0
+    inverse_w_sq = 1.0 / (w * w)
+    dalpha, dlog_w = -speed_t * inverse_w_sq, v_through * inverse_w_sq
+    dcl = dcl_dalpha * dalpha + dcl_dlog_w * dlog_w
+    dcd = dcd_dalpha * dalpha + dcd_dlog_w * dlog_w
+    df_x = half_rho_c_w * (axial * dlog_w + dcl * speed_t - dcd * v_through - cd)
+    df_q = half_rho_c_w * (quadrature * dlog_w + dcl * v_through + cl + dcd * speed_t)
+    if forward:
+        return f_x, -f_q, df_x, -df_q
+    return f_x, f_q, df_x, df_q
