@@ -1,12 +1,12 @@
 """The project's FMI 3.0 runtime under abuse, held to the FMI 2.0 runtime's rules
 (tests/test_fmi_runtime.py): every FMI 3.0 build through a native host with no Python of its own
-(tests/c_host/fmi3_script.c, which answers the FMI 2.0 host's scripts with FMI 3.0 calls), each case family of each
-FMU in a process of its own, so that a crash or a hang is seen and named.
+(tests/c_host/fmi3_script.c, which answers the FMI 2.0 host's scripts with FMI 3.0 calls), each
+case family of each FMU in a process of its own, so that a crash or a hang is seen and named.
 
 No signal, no hang, no fmi3Fatal; every refusal with a logged message (errors even with logging
 off); finite outputs after every fmi3OK step; where a bad value's outcome is the model's to
 decide, the same outcome as the model class stepped in its own process; and the FMI 3.0 build
-gives the FMI 2.0 build's results, bit for bit, in the same native host.
+gives the FMI 2.0 build's results, digit for digit, in the same native host.
 """
 
 from __future__ import annotations

@@ -96,7 +96,8 @@ class Fmi3ModelSlave(ModelLifecycle, Fmi3Slave):
             self.register_variable(fmi_var)
             self._names[type(fmi_var)][fmi_var.value_reference] = var.name
 
-    def _ccpp_batch(self, kind: str, vrs: list[int]) -> tuple[dict[str, Any], tuple[str, ...]] | None:
+    def _ccpp_batch(self, kind: str, vrs: list[int]
+                    ) -> tuple[dict[str, Any], tuple[str, ...]] | None:
         """For the project's FMI runtime (ccpp_cosim/export/runtime_core.c): the model's dict
         and attribute names of these variables, so that it reads and writes them without a
         Python call; None where that does not hold (Strings, the slave's own ``time``)."""

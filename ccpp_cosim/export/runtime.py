@@ -15,13 +15,13 @@ from __future__ import annotations
 import hashlib
 import subprocess
 import tempfile
-from dataclasses import dataclass
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from ccpp_cosim.export.native_loader import (RUNTIME_SUFFIX, NativeLoaderError, PythonRecord,
-                                             building_python, find_compiler, find_fmi_headers)
+from ccpp_cosim.export.native_loader import (NativeLoaderError, PythonRecord, building_python,
+                                             find_compiler, find_fmi_headers)
 from ccpp_cosim.fmi_slave import RUNTIME_NAMESPACE_PREFIX
 
 HERE = Path(__file__).parent
