@@ -21,9 +21,16 @@ in process with every model's step replaced by nothing, so that what is left per
 exchange of inputs and outputs, events, finite checks and the stepping loop; a22632a's master
 against this one, each in a process of its own (CPU time per step, best of --repeat).
 
+The FMI share of the default system (issue 14): CPU time per simulated second through the FMUs
+against in process, (FMU - in process) / FMU, for a22632a's master on FMUs with pythonfmu's binary
+and with the project's runtime, and for this master on the project's runtime (the same FMU files
+for both masters, built here; each run in a process of its own, after a warm-up run; CPU time of
+the stepping, the initialisation left out).
+
 Prints wall times and the ratios to the hand-written loops in wall and in CPU time (all of the
 process's threads: the writer thread counts), best of --repeat interleaved runs.
 Usage: python bench/master_overhead.py [--stop-time 10] [--native-steps 100000] [--repeat 3]
+                                      [--system-stop-time 2]
 """
 
 from __future__ import annotations
@@ -231,7 +238,64 @@ def in_process_master_worker(arguments: dict) -> float:
     return best
 
 
-WORKERS = {"native": native_worker, "in-process-master": in_process_master_worker}
+def system_cpu_worker(arguments: dict) -> float:
+    """CPU seconds per simulated second of the default system's stepping in ``mode`` (FMUs
+    from ``fmu_dir``), after a warm-up run: a run's CPU time less its initialisation's."""
+    from ccpp_cosim.master import Simulation, load_system
+
+    spec = load_system(Path(systems.__file__).parent / "ccpp.toml")
+    fmu_dir = Path(arguments["fmu_dir"]) if arguments.get("fmu_dir") else None
+    for stop in (0.1, arguments["stop"]):
+        simulation = Simulation(spec.with_changes(stop_time=stop), mode=arguments["mode"],
+                                fmu_dir=fmu_dir)
+        initialize, spent = simulation.initialize, []
+
+        def timed_initialize() -> None:
+            start = time.process_time()
+            initialize()
+            spent.append(time.process_time() - start)
+
+        simulation.initialize = timed_initialize  # type: ignore[method-assign]
+        start = time.process_time()
+        simulation.run(Path(arguments["out"]), progress=False)
+        cpu = time.process_time() - start - sum(spent)
+    return cpu / arguments["stop"]
+
+
+WORKERS = {"native": native_worker, "in-process-master": in_process_master_worker,
+           "system-cpu": system_cpu_worker}
+
+
+def fmi_share(base: Path, folder: Path, stop: float, repeat: int) -> None:
+    """The default system's FMI share in CPU time, a22632a's master against this one."""
+    from system_speed import default_system, system_fmus
+
+    spec = default_system(stop, 1)
+    fmus = {runtime: system_fmus(spec, folder / runtime, runtime)
+            for runtime in ("pythonfmu", "ccpp")}
+    script = Path(__file__).resolve()
+    runs = {f"{BASE_COMMIT}, in process": (base, "in-process", None),
+            f"{BASE_COMMIT}, FMUs on pythonfmu's binary": (base, "fmu", fmus["pythonfmu"]),
+            f"{BASE_COMMIT}, FMUs on the project's runtime": (base, "fmu", fmus["ccpp"]),
+            "now, in process": (ROOT, "in-process", None),
+            "now, FMUs on the project's runtime": (ROOT, "fmu", fmus["ccpp"])}
+    best: dict[str, float] = {}
+    for _ in range(repeat):
+        for label, (tree, mode, fmu_dir) in runs.items():
+            value = measure(tree, script, "system-cpu", {
+                "mode": mode, "fmu_dir": str(fmu_dir) if fmu_dir else None, "stop": stop,
+                "out": str(folder / "out")})
+            best[label] = min(value, best.get(label, value))
+    print(f"the default system (average-value motor), CPU s per simulated s (best of {repeat}), "
+          "and the FMI share (FMU - in process) / FMU")
+    for label, value in best.items():
+        in_process = best[label.split(",")[0] + ", in process"]
+        share = "" if "in process" in label else f"   FMI share {1 - in_process / value:6.1%}"
+        print(f"  {label:48s} {value:7.3f}{share}")
+    old = 1 - best[f"{BASE_COMMIT}, in process"] / best[f"{BASE_COMMIT}, FMUs on pythonfmu's binary"]
+    new = 1 - best["now, in process"] / best["now, FMUs on the project's runtime"]
+    print(f"  FMI share now / {BASE_COMMIT}'s on pythonfmu's binary: {new / old:.2f} "
+          "(target <= 0.33)")
 
 
 def best_of(runs: dict, repeat: int) -> dict[str, tuple[float, float, float]]:
@@ -271,6 +335,7 @@ def main() -> None:
     parser.add_argument("--stop-time", type=float, default=10.0)
     parser.add_argument("--native-steps", type=int, default=100_000)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--system-stop-time", type=float, default=2.0)
     parser.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -292,6 +357,7 @@ def main() -> None:
             print(f"  {label:40s} {value:6.2f} us/step")
         old, new = per_step[f"master {BASE_COMMIT}"], per_step["master now"]
         print(f"  {'old/new':40s} {old / new:6.2f}x")
+        fmi_share(base, Path(tmp), args.system_stop_time, args.repeat)
         fmu = build_fmu(fmu_source(WRAPPER), Path(tmp))
         best = best_of({
             "hand-written fmpy loop": lambda: hand_written(fmu, "T", TIME_CONSTANTS, steps),

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import atexit
 import ctypes
-import operator
 import os
 import shutil
 import sys
@@ -20,7 +19,6 @@ from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -138,16 +136,24 @@ def _as_slice(slots: np.ndarray) -> slice | np.ndarray:
 _CTYPES = {np.dtype(np.float64): ctypes.c_double, np.dtype(np.int32): ctypes.c_int32}
 
 
-def _picker(bus: np.ndarray, slots: np.ndarray) -> Callable[[], Any]:
-    """A function returning the values of ``bus`` at ``slots`` as Python floats/ints/strs."""
-    ctype = _CTYPES.get(bus.dtype)
-    if ctype is not None:  # a ctypes view's items are Python floats and ints, no array made
-        view = (ctype * len(bus)).from_buffer(bus)
-        if len(slots) == 1:
-            index = int(slots[0])
-            return lambda: (view[index],)
-        return partial(operator.itemgetter(*slots.tolist()), view)
-    return lambda: bus[slots].tolist()
+def _input_writer(buses: dict[str, np.ndarray], binding: Binding) -> Callable[[dict], None]:
+    """A function copying a component's inputs from the buses into a model's ``__dict__``:
+    straight-line code, one line per input (``d['omega'] = Real[3]``), made once per run.
+
+    The numeric buses are read through ctypes views, whose items come out as Python floats and
+    ints (as ``tolist()`` gives them, without an array made per step); Booleans become bool."""
+    views = {kind: (_CTYPES[bus.dtype] * len(bus)).from_buffer(bus) if bus.dtype in _CTYPES
+             else bus for kind, bus in buses.items() if len(bus)}
+    lines = ["def write(d):"]
+    for kind in BUS_TYPES:
+        for var, slot in zip(binding.input_vars[kind], binding.input_slots[kind].tolist()):
+            value = f"{kind}[{int(slot)}]"
+            lines.append(f"    d[{var.name!r}] = " + (f"bool({value})" if kind == "Boolean"
+                                                       else value))
+    lines.append("    return None")
+    namespace: dict[str, Any] = dict(views)
+    exec("\n".join(lines), namespace)  # noqa: S102 - the code is made here from names and ints
+    return namespace["write"]
 
 
 def _real_view(bus: np.ndarray, slots: np.ndarray) -> Any:
@@ -198,15 +204,13 @@ class ModelComponent(Component):
 
     def bind(self, binding: Binding, buses: dict[str, np.ndarray]) -> None:
         super().bind(binding, buses)
-        # Model variables are plain instance attributes, so a batch of inputs is one dict
-        # update and a batch of outputs one attrgetter call (a loop of setattr/getattr costs
-        # several times more, at every step). Bus values come out as float/int; only the
-        # Boolean bus (int32) needs converting. A component's outputs of one type sit in
-        # consecutive slots: Real ones go in through a ctypes view of those slots (half the
-        # cost of numpy's conversion of a tuple), others as one numpy slice.
-        self._inputs = [(_picker(buses[kind], binding.input_slots[kind]),
-                         [v.name for v in binding.input_vars[kind]], kind == "Boolean")
-                        for kind in BUS_TYPES if binding.input_vars[kind]]
+        # Model variables are plain instance attributes, so inputs go straight into the
+        # model's __dict__ (_input_writer) and a batch of outputs is one attrgetter call (a
+        # loop of setattr/getattr costs several times more, at every step). A component's
+        # outputs of one type sit in consecutive slots: Real ones go in through a ctypes view
+        # of those slots (half the cost of numpy's conversion of a tuple), others as one
+        # numpy slice (numpy's conversion to int32, as before).
+        self._write = _input_writer(buses, binding)
         self._outputs = [(buses[kind], _as_slice(binding.output_slots[kind]),
                           _real_view(buses[kind], binding.output_slots[kind]),
                           values_getter(v.name for v in binding.output_vars[kind]))
@@ -214,10 +218,7 @@ class ModelComponent(Component):
 
     def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         """Inputs from the buses bound (the same arrays as ``buses``)."""
-        attributes = self.model.__dict__
-        for pick, names, boolean in self._inputs:
-            values = pick()
-            attributes.update(zip(names, map(bool, values) if boolean else values))
+        self._write(self.model.__dict__)
 
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         """Outputs into the buses bound (the same arrays as ``buses``)."""
