@@ -18,37 +18,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", metavar="NAME",
                         help="built-in scenario whose system to run (its events are not "
                              "played: the operator's are)")
-    parser.add_argument("--hil", metavar="PORT",
-                        help="the rig on PORT in place of the system's [hil] components "
-                             "(paced to real time)")
-    parser.add_argument("--baud", type=int, default=None, help="serial baud rate of the rig link")
-    parser.add_argument("--port", type=int, default=5017, help="port of the panel (0: any free)")
-    parser.add_argument("--host", default="127.0.0.1",
-                        help="address to serve on; other than 127.0.0.1 needs --token")
-    parser.add_argument("--token", default=None,
-                        help="secret every page request must carry (?token=...); at least 16 "
-                             "characters")
-    parser.add_argument("--speed", type=float, default=1.0,
-                        help="simulation speed over real time (simulation only)")
-    parser.add_argument("--paused", action="store_true",
-                        help="start paused (single-step or resume from the panel; simulation "
-                             "only)")
-    parser.add_argument("--silence", type=float, default=2.0,
-                        help="seconds without a heartbeat after which the controlling page "
-                             "loses control (with the rig in the loop: an emergency stop)")
-    parser.add_argument("--mode", choices=("fmu", "in-process"), default="fmu",
-                        help="run components as FMUs through fmpy, or their models in process")
-    parser.add_argument("--fmu-dir", type=Path, default=None,
-                        help="use prebuilt FMUs from this folder (ccpp-cosim build)")
-    parser.add_argument("--step", type=float, default=None,
-                        help="override the communication step [s]")
-    parser.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
-                        help="set a parameter or start value, as for ccpp-cosim run")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="write the run into this folder (default: a new folder "
-                             "out/<system>-console/<system>-console-<date>-<time>)")
-    parser.add_argument("--overwrite", action="store_true",
-                        help="let --out replace the earlier run in its folder")
+    run = parser.add_argument_group("the run")
+    run.add_argument("--speed", type=float, default=1.0,
+                     help="simulation speed over real time (simulation only)")
+    run.add_argument("--paused", action="store_true",
+                     help="start paused (single-step or resume from the panel; simulation only)")
+    run.add_argument("--mode", choices=("fmu", "in-process"), default="fmu",
+                     help="run components as FMUs through fmpy, or their models in process")
+    run.add_argument("--fmu-dir", type=Path, default=None,
+                     help="use prebuilt FMUs from this folder (ccpp-cosim build)")
+    run.add_argument("--step", type=float, default=None, help="override the communication step [s]")
+    run.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                     help="set a parameter or start value, as for ccpp-cosim run")
+    run.add_argument("--out", type=Path, default=None,
+                     help="write the run into this folder (default: a new folder "
+                          "out/<system>-console/<system>-console-<date>-<time>)")
+    run.add_argument("--overwrite", action="store_true",
+                     help="let --out replace the earlier run in its folder")
+    rig = parser.add_argument_group("hardware in the loop")
+    rig.add_argument("--hil", metavar="PORT",
+                     help="the rig on PORT in place of the system's [hil] components (paced to "
+                          "real time)")
+    rig.add_argument("--baud", type=int, default=None, help="serial baud rate of the rig link")
+    page = parser.add_argument_group("the panel and who may use it")
+    page.add_argument("--port", type=int, default=5017, help="port of the panel (0: any free)")
+    page.add_argument("--host", default="127.0.0.1",
+                      help="address to serve on; other than 127.0.0.1 needs --token")
+    page.add_argument("--token", default=None,
+                      help="secret every page request must carry (?token=...); at least 16 "
+                           "characters")
+    page.add_argument("--silence", type=float, default=2.0,
+                      help="seconds without a heartbeat after which the controlling page loses "
+                           "control (with the rig in the loop: an emergency stop)")
 
 
 def _options(args: argparse.Namespace, hil: str | None) -> argparse.Namespace:

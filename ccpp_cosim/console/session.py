@@ -57,6 +57,10 @@ PANEL_SIGNALS = (
 )
 LIVE_SECONDS = 12.0   # s of simulation kept for the plots
 CONSOLE_STOP_TIME = 1e7   # s: the run's stop time (the operator stops it)
+#: s: a simulation this far behind its wall-clock schedule starts a new one from where it is
+#: (the late step counted), so that it slows down rather than racing to catch up; a rig run
+#: keeps its schedule (hw.pacing).
+REANCHOR_LATENESS = 0.25
 
 
 def check_system(system: SystemSpec) -> None:
@@ -125,13 +129,16 @@ class LogEntry:
 
 class ConsolePacer:
     """The run's pacer: wall-clock pacing, pause and single step, and the point at which the
-    session applies the queued actions (between two steps)."""
+    session applies the queued actions (between two steps). The first step is not paced (it
+    loads compiled kernels); a simulation more than :data:`REANCHOR_LATENESS` late is paced
+    anew from there."""
 
     def __init__(self, session: ConsoleSession, speed: float, paused: bool) -> None:
         self._session = session
         self.speed = speed
         self.paused = paused
         self.single_steps = 0
+        self._warm = False
         self._segments: list[Segment] = []
         self._t = 0.0
 
@@ -147,6 +154,12 @@ class ConsolePacer:
         self._t = t
         lateness = 0.0 if self.paused else self._segments[-1].pacer.wait(t)
         session = self._session
+        if not self._warm:  # the first step loads the models' compiled kernels: not paced
+            self._warm = True
+            self._segments.clear()
+            self._new_segment(t)
+        elif lateness > REANCHOR_LATENESS and not session.hil:
+            self._new_segment(t)  # a simulation that fell behind slows down, not races
         while True:
             was = (self.paused, self.speed)
             session.apply_queued(t)

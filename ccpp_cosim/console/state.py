@@ -36,6 +36,12 @@ SETTING_INPUTS = {"collective": "collective_cmd", "cyclic1": "cyclic1_cmd",
                   "cyclic2": "cyclic2_cmd"}
 
 
+#: Actions that set one request: action → (attribute, the action's value).
+_PLAIN = {"speed_mode": ("speed_manual", "manual"), "rpm": ("setpoint_rpm", "rpm"),
+          "knob": ("knob_V", "volts"), "allocation": ("allocation_on", "on"),
+          "thrust": ("thrust_N", "newtons")}
+
+
 @dataclass
 class Jog:
     """A running jog: ``rate`` [pulse/s] in ``direction`` until step ``end_step``."""
@@ -93,18 +99,11 @@ class OperatorState:
             self.jogs[values["actuator"]] = Jog(values["pulses"] / (steps * h),
                                                 values["direction"], step + steps,
                                                 values["pulses"])
-        elif name == "speed_mode":
-            self.speed_manual = values["manual"]
-        elif name == "rpm":
-            self.setpoint_rpm = values["rpm"]
-        elif name == "knob":
-            self.knob_V = values["volts"]
+        elif name in _PLAIN:
+            attribute, key = _PLAIN[name]
+            setattr(self, attribute, values[key])
         elif name == "gains":
             self.gains.update({GAIN_PARAMETERS[k]: v for k, v in values.items()})
-        elif name == "allocation":
-            self.allocation_on = values["on"]
-        elif name == "thrust":
-            self.thrust_N = values["newtons"]
         elif name == "side_force":
             self.side_force_N = values["magnitude"]
             self.side_direction_deg = values["direction_deg"]
