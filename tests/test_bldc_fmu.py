@@ -67,8 +67,9 @@ _CHILD = textwrap.dedent("""
     from fmpy import simulate_fmu
     simulate_fmu(sys.argv[1], stop_time=0.002, output_interval=1e-3, start_values={"v_ref": 1.0})
     # the FMU's copy of the module (under the FMU's module namespace)
-    module = next(m for name, m in sys.modules.items() if name.endswith("ccpp_cosim.bldc.switching"))
-    stats = module.advance_switching.stats
+    # (the model's one compiled call per step, which has the mode's kernel compiled into it)
+    module = next(m for name, m in sys.modules.items() if name.endswith("ccpp_cosim.bldc.step"))
+    stats = module.bldc_step.stats
     print(json.dumps({"hits": sum(stats.cache_hits.values()),
                       "misses": sum(stats.cache_misses.values()),
                       "cache": stats.cache_path,
