@@ -89,11 +89,14 @@ def main() -> None:
     print(f"{'component':<12}{'doStep':>12}{'':>10}{'':>8}{'exchange':>12}{'':>10}")
     print(f"{'':<12}{'in process':>12}{'fmpy':>10}{'ratio':>8}{'in process':>12}{'fmpy':>10}")
     for name in names:
-        a = local[f"step:{name}"] / local["steps"] * 1e6
-        b = fmu[f"step:{name}"] / fmu["steps"] * 1e6
-        ea = local[f"exchange:{name}"] / local["steps"] * 1e6
-        eb = fmu[f"exchange:{name}"] / fmu["steps"] * 1e6
-        print(f"{name:<12}{a:12.1f}{b:10.1f}{b / a:8.2f}{ea:12.1f}{eb:10.1f}")
+        # (components the master steps natively, in one C call for several FMUs, have no
+        # Python-level doStep or exchange to time: 0 here, their time is the master's loop's)
+        a = local.get(f"step:{name}", 0.0) / local["steps"] * 1e6
+        b = fmu.get(f"step:{name}", 0.0) / fmu["steps"] * 1e6
+        ea = local.get(f"exchange:{name}", 0.0) / local["steps"] * 1e6
+        eb = fmu.get(f"exchange:{name}", 0.0) / fmu["steps"] * 1e6
+        ratio = f"{b / a:8.2f}" if a and b else f"{'-':>8}"
+        print(f"{name:<12}{a:12.1f}{b:10.1f}{ratio}{ea:12.1f}{eb:10.1f}")
     for label, r in (("in process", local), ("fmpy", fmu)):
         steps = sum(v for k, v in r.items() if k.startswith("step:"))
         exchange = sum(v for k, v in r.items() if k.startswith("exchange:"))
