@@ -106,7 +106,8 @@ def _compiled() -> Path:
         done = subprocess.run([compiler, *FLAGS, f"-I{headers}", "-o", str(staging),
                                str(SOURCE)], capture_output=True, text=True)
         if done.returncode != 0:
-            raise OSError(f"{compiler} failed: {done.stderr.strip().splitlines()[-1:]}")
+            said = done.stderr.strip().splitlines()
+            raise OSError(f"{compiler} failed" + (f": {said[-1]}" if said else ""))
         os.replace(staging, target)  # atomic: parallel runs (sweep workers) may race here
     finally:
         staging.unlink(missing_ok=True)
