@@ -246,3 +246,11 @@ def report(best: dict[tuple[str, str], dict[str, float]], repeat: int) -> None:
         print(f"  the whole in-process step after: {whole:.1f} us = "
               f"{rtf(best['after', case]):.2f}x real time, {whole / (total / a['steps'] * 1e6):.2f}x "
               "the limit")
+
+
+if __name__ == "__main__":
+    main()
+    if "--worker" in sys.argv:
+        from ccpp_cosim.master.components import exit_process
+
+        exit_process(None, force=True)   # past pythonfmu's exit-time finaliser (see there)
