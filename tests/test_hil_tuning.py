@@ -37,7 +37,9 @@ def tuned() -> dict[str, float]:
     """The gains ``rig-tune`` prints, run against the emulator with a rig's delay."""
     process, device = start_cli_emulator("--sample-at-arrival", "--baud", "1000000")
     try:
-        done = subprocess.run([sys.executable, "-m", "ccpp_cosim.cli", "rig-tune", device],
+        # lockstep: its replies wait for the plant's computing, so no real-time timeout
+        done = subprocess.run([sys.executable, "-m", "ccpp_cosim.cli", "rig-tune", device,
+                               "--timeout", "1"],
                               cwd=REPO, capture_output=True, text=True, timeout=300)
     finally:
         err = stop_cli_emulator(process)

@@ -185,7 +185,7 @@ def test_every_hil_run_records_its_link_in_run_json(mode: str, tmp_path) -> None
     assert link["port"] == device and link["steps"] == 50 and link["missed_steps"] == 0
     assert not link["open"] and link["rig_state"] == RigState.IDLE     # SAFE at the end
     # the emulator received what the host sent: HELLO, HEARTBEAT, ARM, 50 COMMANDs, SAFE and a
-    # resend for each timeout (the [hil] table's 20 ms may pass on a loaded machine)
+    # resend for each timeout (the [hil] table's 50 ms may pass on a loaded machine)
     counters = link["counters"]
     assert counters["frames_sent"] == 54 + link["retries"]
     assert link["retries"] == counters["timeouts"]

@@ -27,6 +27,7 @@ FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
 SOURCES = (FIRMWARE / "ccpp_rig" / "ccpp_rig.ino", FIRMWARE / "ccpp_rig" / "rig_protocol.c",
            FIRMWARE / "ccpp_rig" / "rig_protocol.h", FIRMWARE / "ccpp_rig" / "rig_limits.h",
            FIRMWARE / "host" / "Arduino.h", FIRMWARE / "host" / "host_rig.cpp",
+           FIRMWARE / "host" / "host_pty.h",
            FIRMWARE / "host" / "avr" / "wdt.h", FIRMWARE / "host" / "avr" / "interrupt.h")
 FLAGS = ("-O2", "-Wall", "-Wextra", "-Werror", "-DRIG_HOST_BUILD",
          f"-I{FIRMWARE / 'host'}", f"-I{FIRMWARE / 'ccpp_rig'}")
@@ -55,6 +56,22 @@ def build(out: Path) -> Path:
             raise FirmwareBuildError(f"{Path(command[0]).name} failed: {result.stderr.strip()}")
     (out / "ccpp_rig_host.tmp").replace(binary)
     return binary
+
+
+def end_process(process: subprocess.Popen) -> None:
+    """Terminate a rig process (killed if it has not gone within 3 s) and close its pipes."""
+    process.terminate()
+    try:
+        process.wait(timeout=3.0)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+    for stream in (process.stdin, process.stdout, process.stderr):
+        if stream is not None:
+            try:
+                stream.close()
+            except (OSError, ValueError):
+                pass
 
 
 class FirmwareRig:
@@ -140,17 +157,7 @@ class FirmwareRig:
                 self._build_dir.cleanup()
                 self._build_dir = None
             return
-        process.terminate()
-        try:
-            process.wait(timeout=3.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-        for stream in (process.stdin, process.stdout):
-            try:
-                stream.close()
-            except (OSError, ValueError):
-                pass
+        end_process(process)
         if self._thread is not None:
             self._thread.join(2.0)
         if self._build_dir is not None:

@@ -20,6 +20,8 @@ import threading
 import time
 from pathlib import Path
 
+from ccpp_cosim.hw.firmware_host import end_process
+
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
 HARNESS = FIRMWARE / "simavr" / "rig_simavr.c"
 SIMAVR_INCLUDE = Path("/usr/include/simavr")
@@ -44,7 +46,8 @@ def build_harness(out: Path) -> Path:
         raise SimavrUnavailable("the simavr harness needs gcc")
     out.mkdir(parents=True, exist_ok=True)
     binary = out / "rig_simavr"
-    result = subprocess.run([gcc, "-O2", "-Wall", "-Wextra", f"-I{SIMAVR_INCLUDE}", "-o",
+    result = subprocess.run([gcc, "-O2", "-Wall", "-Wextra", f"-I{SIMAVR_INCLUDE}",
+                             f"-I{FIRMWARE / 'host'}", "-o",
                              str(binary), str(HARNESS), str(_library()), "-l:libelf.so.1",
                              "-lpthread", "-lutil"], capture_output=True, text=True, timeout=120)
     if result.returncode != 0:
@@ -119,17 +122,9 @@ class SimavrRig:
         process, self._process = self._process, None
         if process is None:
             return
-        process.terminate()
-        try:
-            process.wait(timeout=3.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        end_process(process)
         if self._thread is not None:
             self._thread.join(2.0)
-        for stream in (process.stdout, process.stderr):
-            if stream is not None:
-                stream.close()
 
     def __enter__(self) -> SimavrRig:
         return self.start()

@@ -21,6 +21,7 @@
 // Hall edges and time alike), and the rig's time falls behind the wall clock, which the host
 // sees in the telemetry's time_us; the watchdog stays on the wall clock.
 #include "Arduino.h"
+#include "host_pty.h"
 #include "rig_limits.h"
 
 #include <errno.h>
@@ -168,23 +169,7 @@ void run_slice(uint64_t start_us, uint32_t dt_us)
 }
 
 // ---------------------------------------------------------------- the pty
-void open_pty(void)
-{
-    pty_master = posix_openpt(O_RDWR | O_NOCTTY);
-    if (pty_master < 0 || grantpt(pty_master) != 0 || unlockpt(pty_master) != 0) {
-        perror("host rig: pty");
-        exit(2);
-    }
-    const char *name = ptsname(pty_master);
-    int slave = open(name, O_RDWR | O_NOCTTY);   // kept open: the host may close and reopen
-    termios tio;
-    tcgetattr(slave, &tio);
-    cfmakeraw(&tio);
-    tcsetattr(slave, TCSANOW, &tio);
-    fcntl(pty_master, F_SETFL, fcntl(pty_master, F_GETFL) | O_NONBLOCK);
-    printf("pty %s\n", name);
-    fflush(stdout);
-}
+void open_pty(void) { pty_master = host_open_pty("host rig"); }
 
 uint8_t rx_buf[4096];
 size_t rx_len = 0, rx_pos = 0;

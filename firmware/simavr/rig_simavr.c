@@ -13,14 +13,13 @@
 // Host load slows the simulation (the clock falls behind the wall) but not its figures.
 #define _GNU_SOURCE
 #include <errno.h>
-#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <termios.h>
 #include <time.h>
 #include <unistd.h>
 
+#include "host_pty.h"               // firmware/host
 #include "avr_ioport.h"
 #include "avr_uart.h"
 #include "sim_avr.h"
@@ -131,20 +130,7 @@ int main(int argc, char **argv)
                             on_xoff, NULL);
     avr_raise_irq(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('A'), 2), 1);   // E-stop released
 
-    pty_master = posix_openpt(O_RDWR | O_NOCTTY);
-    if (pty_master < 0 || grantpt(pty_master) != 0 || unlockpt(pty_master) != 0) {
-        perror("rig_simavr: pty");
-        return 2;
-    }
-    const char *name = ptsname(pty_master);
-    int slave = open(name, O_RDWR | O_NOCTTY);   // kept open: the host may close and reopen
-    struct termios tio;
-    tcgetattr(slave, &tio);
-    cfmakeraw(&tio);
-    tcsetattr(slave, TCSANOW, &tio);
-    fcntl(pty_master, F_SETFL, fcntl(pty_master, F_GETFL) | O_NONBLOCK);
-    printf("pty %s\n", name);
-    fflush(stdout);
+    pty_master = host_open_pty("rig_simavr");
 
     const avr_cycle_count_t chunk = freq / 10000;   // 100 us of simulated time between polls
     double start = wall_s();
