@@ -100,8 +100,7 @@ def simavr_cases(steps: int = 200) -> None:
     from pathlib import Path
 
     from ccpp_cosim.hw.link import Link
-    from ccpp_cosim.hw.protocol import Hello
-    from ccpp_cosim.hw.simavr_rig import SimavrRig, build_firmware, build_harness
+    from ccpp_cosim.hw.simavr_rig import SimavrRig, build_firmware, build_harness, hello
 
     request = len(encode_frame(Frame(MsgType.COMMAND, 1, 1, bytes(27))))
     reply = len(encode_frame(Frame(MsgType.TELEMETRY, 1, 1, bytes(17))))
@@ -112,7 +111,7 @@ def simavr_cases(steps: int = 200) -> None:
         for baud in (115200, 1_000_000):
             elf = build_firmware(Path(out) / str(baud), baud)
             with SimavrRig(harness, elf) as rig, Link(rig.device, baud) as link:
-                link.request(MsgType.HELLO, Hello(1, 5000).pack(), {MsgType.IDENTITY}, 5.0)
+                hello(link, 5000)
                 link.request(MsgType.ARM, b"", {MsgType.STATUS}, 5.0)
                 rig.take_replies(2)
                 for k in range(1, steps + 1):

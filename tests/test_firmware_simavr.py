@@ -11,10 +11,10 @@ from __future__ import annotations
 import pytest
 
 from ccpp_cosim.hw.link import Link, wire_time
-from ccpp_cosim.hw.protocol import (Command, Frame, Hello, Identity, MsgType, Status, Telemetry,
+from ccpp_cosim.hw.protocol import (Command, Frame, Identity, MsgType, Status, Telemetry,
                                     encode_frame)
 from ccpp_cosim.hw.simavr_rig import (SimavrRig, SimavrUnavailable, build_firmware,
-                                      build_harness)
+                                      build_harness, hello)
 from ccpp_cosim.hw.states import RigState
 
 BAUDS = (115200, 1_000_000)
@@ -45,8 +45,9 @@ def run_session(rig: SimavrRig, baud: int) -> list[float]:
     """A session on the board: handshake, arm, STEPS commands, safe; the commands' reply times
     [µs of simulated time]."""
     with Link(rig.device, baud) as link:
-        identity = Identity.unpack(exchange(link, MsgType.HELLO, Hello(1, 2000).pack(),
-                                            MsgType.IDENTITY).payload)
+        reply = hello(link)
+        assert reply is not None and reply.type == MsgType.IDENTITY, reply
+        identity = Identity.unpack(reply.payload)
         assert (identity.rig_id, identity.version, identity.capabilities) == ("ccpp-rig", 1, 0)
         assert Status.unpack(exchange(link, MsgType.ARM, b"", MsgType.STATUS).payload).state \
             == RigState.ARMED

@@ -21,6 +21,8 @@ import time
 from pathlib import Path
 
 from ccpp_cosim.hw.firmware_host import end_process
+from ccpp_cosim.hw.link import Link
+from ccpp_cosim.hw.protocol import PROTOCOL_VERSION, Frame, Hello, MsgType
 
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
 HARNESS = FIRMWARE / "simavr" / "rig_simavr.c"
@@ -67,6 +69,18 @@ def build_firmware(out: Path, baudrate: int = 1_000_000) -> Path:
     if result.returncode != 0 or len(elves) != 1:
         raise SimavrUnavailable(f"the board build failed: {result.stderr.strip()[-2000:]}")
     return elves[0]
+
+
+def hello(link: Link, watchdog_ms: int = 2000, attempts: int = 20) -> Frame | None:
+    """HELLO until the firmware answers (IDENTITY, or None after ``attempts`` of 1 s): bytes
+    that reach the UART before the sketch has enabled it are lost, as on a board that resets
+    when its port opens, and a loaded host makes that moment late."""
+    for _ in range(attempts):
+        reply = link.request(MsgType.HELLO, Hello(PROTOCOL_VERSION, watchdog_ms).pack(),
+                             {MsgType.IDENTITY}, 1.0)
+        if reply is not None:
+            return reply
+    return None
 
 
 class SimavrRig:
