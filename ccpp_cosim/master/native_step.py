@@ -103,8 +103,11 @@ def _compiled() -> Path:
     os.close(handle)
     staging = Path(name)
     try:
-        done = subprocess.run([compiler, *FLAGS, f"-I{headers}", "-o", str(staging),
-                               str(SOURCE)], capture_output=True, text=True)
+        try:
+            done = subprocess.run([compiler, *FLAGS, f"-I{headers}", "-o", str(staging),
+                                   str(SOURCE)], capture_output=True, text=True)
+        except FileNotFoundError:
+            raise OSError(f"no C compiler at {compiler}") from None
         if done.returncode != 0:
             said = done.stderr.strip().splitlines()
             raise OSError(f"{compiler} failed" + (f": {said[-1]}" if said else ""))
