@@ -39,6 +39,7 @@ from ccpp_cosim.hw.link import wire_time
 from ccpp_cosim.hw.pacing import WallClockPacer
 from ccpp_cosim.hw.protocol import Command, Frame, MsgType, Telemetry, encode_frame
 from ccpp_cosim.hw.proxy import HardwareProxy
+from ccpp_cosim.model import ModelError
 
 
 
@@ -72,10 +73,14 @@ def run_case(rig: str, baud: int, rate: float | None, seconds: float) -> dict[st
         if pacer:
             pacer.start()
         started = time.perf_counter()
-        for k in range(steps):
-            proxy.step(k * dt, dt)
-            if pacer:
-                pacer.wait((k + 1) * dt)
+        ended = ""
+        try:
+            for k in range(steps):
+                proxy.step(k * dt, dt)
+                if pacer:
+                    pacer.wait((k + 1) * dt)
+        except ModelError as error:      # the rig faulted or the link was lost: say so
+            ended, steps = f"ended at step {k + 1}: {error}", k + 1
         elapsed = time.perf_counter() - started
         link = proxy.monitor.snapshot()
         proxy.terminate()
@@ -90,7 +95,8 @@ def run_case(rig: str, baud: int, rate: float | None, seconds: float) -> dict[st
             "worst_late_ms": 1e3 * report.worst_lateness if report else 0.0,
             "rt_mean_ms": 1e3 * link.round_trip_mean, "rt_p99_ms": 1e3 * link.round_trip_p99,
             "rt_p999_ms": 1e3 * link.round_trip_p999, "rt_max_ms": 1e3 * link.round_trip_max,
-            "wire_ms": 1e3 * wire_time(exchange_bytes(), baud) if baud else 0.0}
+            "wire_ms": 1e3 * wire_time(exchange_bytes(), baud) if baud else 0.0,
+            "ended": ended}
 
 
 def simavr_cases(steps: int = 200) -> None:
@@ -149,7 +155,8 @@ def main() -> int:
               f"{r['rate']:>8.1f} {r['misses']:>7} {r['miss_pct']:>7.2f} "
               f"{r['worst_late_ms']:>13.3f} {r['rt_mean_ms']:>11.3f} {r['rt_p99_ms']:>7.3f} "
               f"{r['rt_p999_ms']:>7.3f} {r['rt_max_ms']:>10.3f} "
-              f"{r['wire_ms']:>8.3f} {r['failed']:>6}", flush=True)
+              f"{r['wire_ms']:>8.3f} {r['failed']:>6}" + (f"  {r['ended']}" if r["ended"] else ""),
+              flush=True)
     print(f"wire ms: UART time of one command + telemetry exchange ({exchange_bytes()} bytes, "
           "8N1); "
           "115200 baud cannot carry 500 Hz (last line, shown for contrast); RTT percentiles "
