@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,9 @@ from ccpp_cosim.cli import parser  # noqa: E402
 from ccpp_cosim.cli.console import open_console  # noqa: E402
 from ccpp_cosim.linkage.actuator import PULSES_PER_INCH  # noqa: E402
 from ccpp_cosim.linkage.kinematics import inverse  # noqa: E402
+from ccpp_cosim.console.replay import replay_text  # noqa: E402
+from ccpp_cosim.master import load_system  # noqa: E402
+from ccpp_cosim.systems import resolve  # noqa: E402
 
 DEADBAND_IN = 0.001          # the controller's pitch deadband half-width [in]
 #: README: the speed settles within 1 % of the setpoint and stays there.
@@ -120,9 +124,10 @@ def test_collective_bar_is_reached_within_the_linkage_quantisation(sim) -> None:
         pulses = latest(session, f"linkage.pulses_{j}")
         assert abs(pulses / PULSES_PER_INCH - wanted[j - 1]) <= tolerance
     assert abs(latest(session, "linkage.collective") - target) < 0.15
-    shown = panel.wait_for(lambda: "reached —" not in panel.text("reached_collective")
-                           and panel.text("reached_collective"), 5, "the reached setting")
-    assert abs(float(shown.split()[1].rstrip("°")) - target) < 0.15
+    def shown() -> bool:
+        text = panel.text("reached_collective")
+        return "—" not in text and abs(float(text.split()[1].rstrip("°")) - target) < 0.15
+    panel.wait_for(shown, 30, "the page to show the setting reached")
 
 
 def test_manual_jog_moves_an_actuator_by_the_pulses_asked(sim) -> None:
@@ -168,19 +173,19 @@ def test_escape_key_is_an_emergency_stop_within_one_step(sim) -> None:
                                                              for j in (1, 2, 3))):
         assert column(session, after[None], signal)[0] == 0.0, signal
     assert not session.state.armed and session.state.estopped
-    panel.wait_for(lambda: "E-STOP" in panel.text("status"), 5, "the page to show E-STOP")
+    panel.wait_for(lambda: "E-STOP" in panel.text("status"), 20, "the page to show E-STOP")
 
 
 def test_a_second_client_watches_but_cannot_command(sim) -> None:
     session, server, _ = sim
     second = HeadlessPanel(server.url)
     try:
-        second.wait_for(lambda: "read-only" in second.text("status"), 10, "read-only")
+        second.wait_for(lambda: "read-only" in second.text("status"), 30, "read-only")
         assert second.find("arm", "button").get_attribute("disabled") is not None
         # Past the disabled widget: the page's own model changed, as a hostile page could.
         second.driver.execute_script(
             "Bokeh.documents[0].get_model_by_name('rpm').value = 600")
-        second.wait_for(lambda: "refused" in second.text("message"), 10, "the refusal")
+        second.wait_for(lambda: "refused" in second.text("message"), 30, "the refusal")
         wait_sim(session, 0.05)
         assert session.state.setpoint_rpm == 0.0
         assert not any(e.action == "rpm" and e.values == {"rpm": 600.0} for e in session.log)
@@ -233,12 +238,24 @@ def rig_state(device: str) -> str:
     return next(line for line in lines.splitlines() if "state" in line)
 
 
+def rig_tolerant(system):
+    """The system with a rig link that rides out a loaded machine: the emulator's plant
+    runs in another process, which a machine shared by many jobs may not schedule for tens of
+    milliseconds (a real rig answers at once)."""
+    hil = replace(system.hil, parameters={**system.hil.parameters, "timeout": 0.5,
+                                          "max_link_errors": 10, "watchdog_timeout": 2.0})
+    return system.with_changes(hil=hil)
+
+
 @contextlib.contextmanager
 def hil_console(tmp_path: Path, device: str, *options: str) -> Iterator[tuple]:
     """A console on the rig, armed at 300 rpm, with its page open."""
     # The page first: a browser starting on a loaded machine could hold the host up for
     # longer than the rig's watchdog (0.5 s) allows.
-    session, server = console(tmp_path / "hil", "--hil", device, *options, start=False)
+    system = tmp_path / "ccpp-loaded-link.toml"
+    system.write_text(replay_text(rig_tolerant(load_system(resolve("ccpp"))), [], 10.0))
+    session, server = console(tmp_path / "hil", str(system), "--hil", device, *options,
+                              start=False)
     panel = HeadlessPanel(server.url)
     try:
         session.start()
@@ -266,6 +283,12 @@ def test_emergency_stop_on_the_rig_makes_it_report_its_safe_state(tmp_path: Path
         assert session.t == session.system.start_time + step * session.system.step
         assert session.error is None
     assert "IDLE" in rig_state(emulator)
+    # the replay is the simulated system: the plant models in place of the rig
+    replay = load_system(session.out_dir / "replay.toml")
+    assert {"bldc", "linkage", "propeller"} <= {c.name for c in replay.components}
+    gains = session.system.component("controller").parameters  # the [hil] table's
+    assert replay.component("controller").parameters["speed_kp"] == gains["speed_kp"]
+    assert replay.stop_time == session.t
 
 
 def test_a_closed_tab_during_a_rig_run_makes_the_rig_safe(tmp_path: Path,

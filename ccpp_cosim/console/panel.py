@@ -20,6 +20,7 @@ its commands refused by the session whatever it sends).
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -41,7 +42,10 @@ from ccpp_cosim.linkage.kinematics import forward
 from ccpp_cosim.linkage.settings import SETTING_LIMITS_DEG, SETTING_NAMES
 
 REFRESH_MS = 50            # ms between page refreshes (20 Hz)
-POINTS_PER_REFRESH = 8     # at most this many new points per series per refresh
+POINTS_PER_REFRESH = 4     # at most this many new points per series per refresh
+#: Refreshes sent and not yet drawn by the page: beyond this the server waits (a page that
+#: cannot keep up gets fewer, larger refreshes instead of a growing backlog), at most 1 s.
+IN_FLIGHT = 2
 SPEEDS = ("0.25", "0.5", "1", "2", "5", "10")
 
 # Escape or the space bar (outside text fields) is the emergency stop; the heartbeat tells the
@@ -76,6 +80,8 @@ class Panel:
         self.controlling = session.seat.claim(self.client)
         self._syncing = False
         self._seen = max(0, session.ring.written - session.ring.capacity)
+        self._sent = 0            # refreshes sent; the page reports the last it drew
+        self._sent_at = 0.0
         self._last_state: dict[str, Any] = {}
         self._controls: list[Any] = []
         self._build()
@@ -103,8 +109,11 @@ class Panel:
 
     def _build(self) -> None:
         session = self.session
-        self.status = Div(text="", name="status", styles={"font-family": "monospace"})
-        self.message = Div(text="", name="message")
+        # Texts that change as the run goes have a fixed size: a change of size would lay the
+        # whole page out again at every refresh.
+        self.status = Div(text="", name="status", width=1250, height=22,
+                          styles={"font-family": "monospace"})
+        self.message = Div(text="", name="message", width=1250, height=20)
         self.arm = self._control(Button(label="ARM", button_type="success", name="arm",
                                         width=90))
         self.disarm = self._control(Button(label="DISARM", button_type="warning",
@@ -134,13 +143,14 @@ class Panel:
                 widget.visible = False
         self.heartbeat = TextInput(value="", visible=False, name="heartbeat")
         self.heartbeat.on_change("value", lambda _a, _o, _n: session.seat.heard(self.client))
+        self.drawn = TextInput(value="0", visible=False, name="drawn")
         self.key = TextInput(value="", visible=False, name="key")
         self.key.on_change("value", lambda _a, _o, _n: self.send("estop"))
         self.doc.js_on_event(DocumentReady, CustomJS(
             args={"heartbeat": self.heartbeat, "key": self.key,
                   "period_ms": int(1000 * HEARTBEAT_PERIOD)}, code=_PAGE_JS))
         bar = row(self.estop, self.arm, self.disarm, self.pause, self.single, self.speed,
-                  self.stop, self.take, self.heartbeat, self.key)
+                  self.stop, self.take, self.heartbeat, self.key, self.drawn)
         controls = row(self._pitch_controls(), self._speed_controls(), self._vector_controls())
         self.doc.add_root(column(bar, self.status, self.message, controls, self._plots(),
                                  name="panel"))
@@ -170,7 +180,7 @@ class Panel:
             slider.on_change("value_throttled", self._setting_callback(setting))
             self.sliders[setting] = slider
             self.reached[setting] = Div(text="reached —", name=f"reached_{setting}",
-                                        width=110)
+                                        width=110, height=20)
             rows.append(row(slider, self.reached[setting]))
         jogs = []
         self.jog_widgets: dict[int, tuple[Spinner, RadioButtonGroup, Spinner, Button]] = {}
@@ -298,7 +308,11 @@ class Panel:
                          "controller.force_y_cmd", "controller.force_z_cmd"]
         self.plotted = [s for s in self.session.signals
                         if s in polar_signals or any(s in wanted for _, wanted in panels)]
-        self.source = ColumnDataSource({"t": [], **{s: [] for s in self.plotted}})
+        self.source = ColumnDataSource({"t": [], "refresh": [],
+                                        **{s: [] for s in self.plotted}})
+        self.source.js_on_change("streaming", CustomJS(
+            args={"drawn": self.drawn, "source": self.source},
+            code="const r = source.data.refresh; drawn.value = String(r[r.length - 1])"))
         colors = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
         figures = []
         for title, wanted in panels:
@@ -329,7 +343,8 @@ class Panel:
         polar.scatter("controller.force_y_cmd", "controller.force_z_cmd", source=self.source,
                       color="#d62728", size=3)
         figures.append(polar)
-        self.rig = Div(text="", name="rig", styles={"font-family": "monospace"})
+        self.rig = Div(text="", name="rig", width=1250, height=20,
+                       styles={"font-family": "monospace"})
         return column(gridplot([figures[0:3], figures[3:6]], toolbar_location=None),
                       self.rig)
 
@@ -354,11 +369,16 @@ class Panel:
         if controlling != self.controlling:
             self.controlling = controlling
             self._set_enabled()
+        now = time.monotonic()
+        if self._sent - int(self.drawn.value or 0) > IN_FLIGHT and now - self._sent_at < 1.0:
+            return
         rows, self._seen, _missed = session.ring.since(self._seen)
         if len(rows):
+            self._sent += 1
+            self._sent_at = now
             stride = max(1, math.ceil(len(rows) / POINTS_PER_REFRESH))
             picked = rows[len(rows) - 1::-stride][::-1]
-            new = {"t": picked[:, 0]}
+            new = {"t": picked[:, 0], "refresh": np.full(len(picked), self._sent)}
             for signal in self.plotted:
                 new[signal] = picked[:, 2 + session.signals.index(signal)]
             rollover = int(POINTS_PER_REFRESH * 1000 / REFRESH_MS * 6)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import threading
 import time
 from dataclasses import asdict, dataclass, field
@@ -61,6 +62,7 @@ CONSOLE_STOP_TIME = 1e7   # s: the run's stop time (the operator stops it)
 #: (the late step counted), so that it slows down rather than racing to catch up; a rig run
 #: keeps its schedule (hw.pacing).
 REANCHOR_LATENESS = 0.25
+SWITCH_INTERVAL = 2e-4    # s, the interpreter's thread switch interval while a console runs
 
 
 def check_system(system: SystemSpec) -> None:
@@ -259,6 +261,10 @@ class ConsoleSession:
     # ------------------------------------------------------------------ the stepping thread
 
     def start(self) -> None:
+        # The page's server shares the interpreter: at Python's default switch interval (5 ms)
+        # a stepping thread woken at its deadline could wait that long for the interpreter
+        # lock, longer than a 2 ms step.
+        sys.setswitchinterval(SWITCH_INTERVAL)
         self._thread = threading.Thread(target=self._run, name="console-stepping", daemon=True)
         self._thread.start()
 
