@@ -79,8 +79,12 @@ def _creep_rows(steps: int) -> list[list[float]]:
 
 
 def _kernel_alone(rows: list[list[float]], step: float, repeats: int) -> float:
-    """µs per call of the compiled step on the closed loop's inputs (this tree only)."""
-    from ccpp_cosim.propeller import step_kernel
+    """µs per call of the compiled step on the closed loop's inputs (nan: the base commit
+    has none)."""
+    try:
+        from ccpp_cosim.propeller import step_kernel
+    except ImportError:
+        return math.nan
     from ccpp_cosim.propeller.model import Propeller
 
     best = math.inf
@@ -108,6 +112,7 @@ def worker(inputs_file: Path, repeats: int) -> dict:
         runs = [_replay(parameters, load_rows, step) for _ in range(repeats)]
         result[name] = {"us": min(r[0] for r in runs), "outputs": runs[-1][1],
                         "evaluations": runs[-1][2]}
+    result["kernel"] = _kernel_alone(rows, LOOP_STEP, repeats)
     return result
 
 
@@ -219,7 +224,9 @@ def main() -> None:
             for label, source in (("base", base), ("this tree", REPO)):
                 results[label].append(run_worker(source, inputs_file, args.repeats,
                                                  tmp_path / f"{label}.json"))
-        kernel = _kernel_alone(rows, LOOP_STEP, args.repeats)
+        kernel = min(r.pop("kernel") for r in results["this tree"])
+        for r in results["base"]:
+            r.pop("kernel")
         old_evaluations = old_solver_evaluations(rows)
     before = {name: min(r[name]["us"] for r in results["base"]) for name in results["base"][0]}
     after = {name: min(r[name]["us"] for r in results["this tree"])
@@ -235,7 +242,8 @@ def main() -> None:
         print(f"{name:<16}{before[name]:9.1f}{after[name]:9.1f}{before[name] / after[name]:8.2f}"
               f"{evaluations_before:14.2f}{new['evaluations']:13.2f}"
               f"{largest_difference(old['outputs'], new['outputs']):14.1e}")
-    print(f"{'compiled step alone, closed loop':<34}{kernel:9.1f} µs")
+    print(f"{'compiled step alone, closed loop':<34}{kernel:9.1f} µs (this tree, measured "
+          "in the same runs)")
     print("evals: revolution averages per step (after: each with its derivatives in the steady "
           "solve); before: counted through the same quasi-Newton algorithm")
 
