@@ -72,6 +72,12 @@ def test_warm_harmonics_equal_cold_ones_along_a_creeping_operating_point() -> No
         previous_eq, previous = eq, warm
 
 
+@pytest.fixture(scope="module")
+def closed_loop_inputs() -> list[dict[str, float]]:
+    """The propeller's inputs at every step of the first 1.6 s of the default system."""
+    return _closed_loop_inputs(1.6)
+
+
 def _closed_loop_inputs(stop_time: float) -> list[dict[str, float]]:
     """The propeller's inputs at every step of the default CCPP system run in process
     (spin-up, then the pitch step at 1 s)."""
@@ -98,10 +104,10 @@ def _outputs(model: Propeller) -> dict[str, float]:
     return {name: getattr(model, name) for name in names}
 
 
-def test_closed_loop_outputs_equal_cold_solves_at_the_same_inputs() -> None:
+def test_closed_loop_outputs_equal_cold_solves_at_the_same_inputs(closed_loop_inputs) -> None:
     """Over the default system's closed loop the warm-started model (stepped through the
     recorded inputs) gives, step by step, what a freshly initialised model gives."""
-    inputs = _closed_loop_inputs(1.3)
+    inputs = closed_loop_inputs[:650]          # 1.3 s of 2 ms steps
     model = Propeller(rotor=0, pitch_input=0)
     model.initialize(0.0)
     warm, cold = [], []
@@ -149,7 +155,8 @@ def test_a_misleading_warm_start_still_ends_on_the_steady_harmonics(jacobian) ->
         10 * pitt_peters.HARMONIC_TOLERANCE * size)
 
 
-def test_newton_solve_agrees_with_the_quasi_newton_solve_along_the_closed_loop() -> None:
+def test_newton_solve_agrees_with_the_quasi_newton_solve_along_the_closed_loop(
+        closed_loop_inputs) -> None:
     """The per-step harmonic solve (Newton with the analytic Jacobian, one evaluation when the
     warm start is close) against the quasi-Newton solve it replaced (the generic
     steady_harmonics, Broyden updates over finite differences), both warm-started along the
@@ -162,7 +169,7 @@ def test_newton_solve_agrees_with_the_quasi_newton_solve_along_the_closed_loop()
     previous_omega = None
     worst_x = worst_loads = worst_fresh = 0.0
     harmonic_scale = load_scale = 0.0
-    for k, values in enumerate(_closed_loop_inputs(1.6)):
+    for k, values in enumerate(closed_loop_inputs):
         if k % 3:
             continue
         azimuth = loads.blade_azimuths(4, values["shaft_angle"])
