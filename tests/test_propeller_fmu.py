@@ -69,3 +69,18 @@ def test_fmu_refuses_bad_geometry_at_initialisation(fmu: Path) -> None:
     with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
         simulate(str(fmu), stop_time=0.01, output_interval=0.01,
                      start_values={"rotor": 2, "hub_radius": 0.2, "radius": 0.1})
+
+
+def test_fmu_refuses_too_many_stations_in_one_line(fmu: Path) -> None:
+    """A discretisation beyond the bounded range (a step's cost grows with it) is refused at
+    initialisation with one logged line naming the parameter, its value and the range."""
+    messages: list[str] = []
+
+    def logger(component, instance, status, category, message):
+        messages.append(message.decode())
+
+    with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
+        simulate(str(fmu), stop_time=0.01, output_interval=0.01, start_values={"stations": 5000},
+                 logger=logger, debug_logging=True)
+    refusals = [m for m in messages if "stations = 5000" in m]
+    assert refusals and all("\n" not in m.strip() and "[20, 200]" in m for m in refusals)
