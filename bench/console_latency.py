@@ -36,7 +36,7 @@ from ccpp_cosim.console.commands import checked
 # Stamps, at the next paint, every change of the status line: (Date.now() [ms], text).
 OBSERVE_JS = """
 window.__changes = []
-const status = arguments[0]
+const status = arguments[0].shadowRoot || arguments[0]
 new MutationObserver(() => {
   const text = status.textContent
   requestAnimationFrame(() => window.__changes.push([Date.now(), text]))
@@ -45,14 +45,16 @@ new MutationObserver(() => {
 CLICK_JS = "const t = Date.now(); arguments[0].click(); return t"
 
 
-def start(out: Path):
+def start(out: Path, page: bool = False):
+    """A console, its page open first if asked, stepped until its kernels are loaded."""
     args = parser().parse_args(["console", "--mode", "in-process", "--port", "0", "--out",
                                 str(out), "--silence", "10"])
     session, server = open_console(args)
+    panel = HeadlessPanel(server.url) if page else None
     session.start()
     while session.t < 0.05:
         time.sleep(0.02)
-    return session, server
+    return session, server, panel
 
 
 def drive(session, client: str) -> None:
@@ -60,43 +62,61 @@ def drive(session, client: str) -> None:
         assert session.submit(checked(name, values, client)) is None
 
 
-def finish(session, server) -> dict:
+def finish(session, server) -> None:
     session.stop()
     session.join(60)
     server.shutdown()
-    return session.pacer.report().as_dict()
+
+
+def window(before, after) -> dict:
+    """Pacing between two reports of one run: steps, late steps, their fraction."""
+    steps = after.steps - before.steps
+    late = after.late_steps - before.late_steps
+    return {"steps": steps, "late_steps": late, "late_fraction": late / max(1, steps)}
 
 
 def without_page(out: Path, seconds: float) -> dict:
-    session, server = start(out)
+    session, server, _ = start(out)
     session.seat.claim("bench")
     drive(session, "bench")
+    before = session.pacer.report()
     time.sleep(seconds)
-    return finish(session, server)
+    pacing = window(before, session.pacer.report())
+    finish(session, server)
+    return pacing
 
 
 def with_page(out: Path, seconds: float) -> tuple[dict, dict]:
-    session, server = start(out)
-    panel = HeadlessPanel(server.url)
+    session, server, panel = start(out, page=True)
     try:
         client = panel.wait_for(lambda: session.seat.holder, 10, "the page to take the seat")
         drive(session, client)
         status = panel.find("status")
         panel.driver.execute_script(OBSERVE_JS, status)
         disarm = panel.find("disarm", "button")
+        before = session.pacer.report()
         started = time.time()
         clicks = []
         while time.time() - started < seconds:
-            time.sleep(0.25)
-            if len(clicks) < 16 and time.time() - started > 1.0:
-                clicks.append(panel.driver.execute_script(CLICK_JS, disarm) / 1e3)
-                time.sleep(0.05)
-                assert session.submit(checked("arm", {}, client)) is None
+            time.sleep(0.3)
+            if time.time() - started < 1.0 or time.time() - started > seconds - 0.5:
+                continue
+            done = sum(e.action == "disarm" for e in session.log)
+            clicked = panel.driver.execute_script(CLICK_JS, disarm) / 1e3
+            deadline = time.time() + 3.0
+            while time.time() < deadline:
+                entries = [e for e in session.log if e.action == "disarm"]
+                if len(entries) > done:
+                    clicks.append(entries[-1].wall - clicked)
+                    break
+                time.sleep(0.005)
+            assert session.submit(checked("arm", {}, client)) is None
+        pacing = window(before, session.pacer.report())
         changes = panel.driver.execute_script("return window.__changes")
         rows, _, _ = session.ring.since(0)
     finally:
         panel.close()
-    pacing = finish(session, server)
+    finish(session, server)
     wall_of = dict(zip(np.round(rows[:, 0], 6), rows[:, 1]))
     to_screen = []
     for painted, text in changes:
@@ -105,10 +125,8 @@ def with_page(out: Path, seconds: float) -> tuple[dict, dict]:
         if wall is not None:
             to_screen.append(painted / 1e3 - wall)
     span = (changes[-1][0] - changes[0][0]) / 1e3 if len(changes) > 1 else float("nan")
-    applied = [e.wall for e in session.log if e.action == "disarm"]
-    click_to_controller = [a - c for c, a in zip(clicks, applied)]
     return pacing, {"updates_hz": (len(changes) - 1) / span, "to_screen": to_screen,
-                    "click": click_to_controller}
+                    "click": clicks}
 
 
 def summary(values: list[float]) -> str:
@@ -140,10 +158,8 @@ def main() -> int:
           f"{args.rounds} rounds alternating")
     for name, reports in (("without a page", plain), ("with the panel open", paged)):
         late = [100 * r["late_fraction"] for r in reports]
-        worst = [1e3 * r["worst_lateness"] for r in reports]
         print(f"  {name:20s} overruns {', '.join(f'{v:.2f} %' for v in late)} of "
-              f"{', '.join(str(r['steps']) for r in reports)} steps; worst "
-              f"{', '.join(f'{v:.1f} ms' for v in worst)}")
+              f"{', '.join(str(r['steps']) for r in reports)} steps")
     ratio = (sum(r["late_steps"] for r in paged) / max(1, sum(r["steps"] for r in paged))) / \
         max(1e-9, sum(r["late_steps"] for r in plain) / max(1, sum(r["steps"] for r in plain)))
     print(f"  overruns with the page / without: {ratio:.2f}x")

@@ -33,8 +33,8 @@ def main() -> int:
         console = parser().parse_args(["console", "--mode", "in-process", "--port", "0",
                                        "--out", str(Path(scratch) / "run"), "--silence", "10"])
         session, server = open_console(console)
-        session.start()
         panel = HeadlessPanel(server.url, width=1300, height=1130)
+        session.start()  # with the page already open: the run starts on the picture
         try:
             client = panel.wait_for(lambda: session.seat.holder, 30, "the page")
             panel.click("arm")

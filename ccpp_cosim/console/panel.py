@@ -82,6 +82,7 @@ class Panel:
         self._seen = max(0, session.ring.written - session.ring.capacity)
         self._sent = 0            # refreshes sent; the page reports the last it drew
         self._sent_at = 0.0
+        self._messages_shown = len(session.messages)
         self._last_state: dict[str, Any] = {}
         self._controls: list[Any] = []
         self._build()
@@ -426,7 +427,8 @@ class Panel:
             pulses = [self._value(latest, f"linkage.pulses_{j}") for j in (1, 2, 3)]
             counts = ", ".join("—" if p is None else f"{p:.0f}" for p in pulses)
             self.rig.text = f"simulated rig | actuator positions [pulse] {counts}"
-        if session.messages:
+        if len(session.messages) > self._messages_shown:
+            self._messages_shown = len(session.messages)
             self.message.text = session.messages[-1]
 
     def _sync_controls(self) -> None:

@@ -141,13 +141,20 @@ class ConsolePacer:
         self.paused = paused
         self.single_steps = 0
         self._warm = False
-        self._segments: list[Segment] = []
+        self._segments: list[Segment] = []   # the current one
+        self._done = (0, 0, 0.0)   # finished segments: steps, late steps, worst lateness [s]
+        self._count = 0
         self._t = 0.0
 
     def _new_segment(self, t: float) -> None:
+        if self._segments:  # a finished segment is kept as its totals only
+            done = self._segments.pop().pacer.report()
+            self._done = (self._done[0] + done.steps, self._done[1] + done.late_steps,
+                          max(self._done[2], done.worst_lateness))
         pacer = WallClockPacer(t_start=t, speed=self.speed)
         pacer.start()
         self._segments.append(Segment(pacer, self.speed))
+        self._count += 1
 
     def start(self) -> None:
         self._new_segment(self._session.system.start_time)
@@ -159,6 +166,7 @@ class ConsolePacer:
         if not self._warm:  # the first step loads the models' compiled kernels: not paced
             self._warm = True
             self._segments.clear()
+            self._count = 0
             self._new_segment(t)
         elif lateness > REANCHOR_LATENESS and not session.hil:
             self._new_segment(t)  # a simulation that fell behind slows down, not races
@@ -175,11 +183,13 @@ class ConsolePacer:
             session.queue.wait(0.05)
 
     def report(self) -> ConsolePacingReport:
-        reports = [s.pacer.report() for s in self._segments]
-        return ConsolePacingReport(sum(r.steps for r in reports),
-                                   sum(r.late_steps for r in reports),
-                                   max((r.worst_lateness for r in reports), default=0.0),
-                                   reports[0].tolerance if reports else 0.0, len(reports))
+        steps, late, worst = self._done
+        tolerance = 0.0
+        if self._segments:
+            current = self._segments[-1].pacer.report()
+            steps, late = steps + current.steps, late + current.late_steps
+            worst, tolerance = max(worst, current.worst_lateness), current.tolerance
+        return ConsolePacingReport(steps, late, worst, tolerance, self._count)
 
 
 class ConsoleSession:
