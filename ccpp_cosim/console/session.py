@@ -349,7 +349,7 @@ class ConsoleSession:
         elif action.name == "speed" and not self.hil:
             pacer.speed = action.values["factor"]
         elif action.name == "stop":
-            self._stop_requested = "stopped from the console"
+            self._stop_requested = action.values.get("reason", "stopped from the console")
         elif self.hil:
             self.log[-1].refused = f"{action.name} refused: the rig runs in real time"
 
@@ -373,7 +373,7 @@ class ConsoleSession:
     # ------------------------------------------------------------------ ending
 
     def stop(self, reason: str = "stopped from the console") -> None:
-        self.queue.put(Action("stop", {}, reason))
+        self.queue.put(Action("stop", {"reason": reason}, "console"))
 
     def join(self, timeout: float | None = None) -> bool:
         if self._thread is not None:
