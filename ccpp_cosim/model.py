@@ -18,7 +18,7 @@ from __future__ import annotations
 import functools
 import math
 import operator
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -212,6 +212,20 @@ def values_getter(names: Iterable[str]) -> Callable[[Any], tuple]:
         return lambda model: ()
     get = operator.attrgetter(*names)
     return (lambda model: (get(model),)) if len(names) == 1 else get
+
+
+def values_setter(names: Iterable[str]) -> Callable[[Any, Sequence[Any]], None]:
+    """A function storing a sequence of values into a model's attributes ``names``, in order
+    (one unpacking into the instance dict, made once: half the cost of a dict update from a
+    zip, for per-step batches of outputs)."""
+    names = tuple(names)
+    if not names or not all(name.isidentifier() for name in names):
+        raise ValueError(f"names {names!r} must be one or more identifiers")
+    targets = ", ".join(f"d[{name!r}]" for name in names)
+    namespace: dict[str, Any] = {}
+    exec(f"def store(model, values):\n    d = model.__dict__\n    ({targets},) = values\n",
+         namespace)
+    return namespace["store"]
 
 
 def _real_variables(cls: type[Model], causality: Causality

@@ -29,7 +29,8 @@ from ccpp_cosim.bldc.first_order import first_order_outputs
 from ccpp_cosim.bldc.parameters import DEFAULTS, V_REF_MAX, V_REF_MIN, AmplifierMode, SimulationMode
 from ccpp_cosim.bldc.step import RAD_S_TO_RPM
 from ccpp_cosim.bldc.switching import switching_outputs
-from ccpp_cosim.model import Model, ModelError, Variable, boolean, integer, real, values_getter
+from ccpp_cosim.model import (Model, ModelError, Variable, boolean, integer, real, values_getter,
+                              values_setter)
 
 __all__ = ["BldcMotor", "RAD_S_TO_RPM"]
 
@@ -212,10 +213,10 @@ class BldcMotor(Model):
         self._u[:] = _inputs(self)
 
     def _store_outputs(self) -> None:
-        self.__dict__.update(zip(kernel_step.OUTPUT_NAMES,
-                                 self._reals.tolist() + self._integers.tolist()))
+        _store_outputs(self, self._reals.tolist() + self._integers.tolist())
 
 
 #: The inputs in the order of the input array u (layout U_*); enable and direction as 1.0/0.0
 #: and ±1.0 once stored in it.
 _inputs = values_getter(("v_ref", "enable", "direction", "T_load"))
+_store_outputs = values_setter(kernel_step.OUTPUT_NAMES)

@@ -43,7 +43,8 @@ from ccpp_cosim.controller.pid import AntiWindup, PidGains, PidSettings
 from ccpp_cosim.controller.pitch_loop import (PitchLoop, PitchSettings, check_manual,
                                               target_displacements)
 from ccpp_cosim.controller.speed_loop import SpeedLoop, check_knob
-from ccpp_cosim.model import Model, ModelError, Variable, boolean, integer, real, values_getter
+from ccpp_cosim.model import (Model, ModelError, Variable, boolean, integer, real, values_getter,
+                              values_setter)
 
 #: Default speed gains: Ziegler–Nichols PI from a relay experiment on the project's motor model
 #: (ccpp_cosim.bldc.BldcMotor, average-value mode, torque-mode amplifier 2.5 A/V) under the
@@ -262,8 +263,8 @@ class CcppController(Model):
 
     def _run(self, t: float, dt: float, limit: int) -> None:
         if samples.run_samples(t, dt, limit, self._work, self._integers, self._booleans):
-            self.__dict__.update(zip(samples.OUTPUT_NAMES, self._reals.tolist()
-                                     + self._integers.tolist() + self._booleans.tolist()))
+            _store_outputs(self, self._reals.tolist() + self._integers.tolist()
+                           + self._booleans.tolist())
 
     def step(self, t: float, dt: float) -> None:
         inputs = _inputs(self)
@@ -286,6 +287,7 @@ class CcppController(Model):
 _ALL_SAMPLES = 2 ** 62
 _speed_tunables = values_getter(CcppController._SPEED_TUNABLES)
 _inputs = values_getter(samples.INPUT_NAMES)
+_store_outputs = values_setter(samples.OUTPUT_NAMES)
 _allocated_settings = values_getter(("collective_alloc", "cyclic1_alloc", "cyclic2_alloc"))
 _manual_rates = values_getter(tuple(f"manual_pulse_rate_{j}" for j in (1, 2, 3)))
 _manual_directions = values_getter(tuple(f"manual_direction_{j}" for j in (1, 2, 3)))

@@ -39,7 +39,8 @@ from ccpp_cosim.linkage.blades import N_BLADES
 from ccpp_cosim.linkage.feedback import DAQ_BITS, DAQ_RANGE_V, NEUTRAL_IN, PotentiometerDaq
 from ccpp_cosim.linkage.settings import (clamp_settings, range_excess_deg,
                                          settings_from_normalised)
-from ccpp_cosim.model import Model, ModelError, boolean, integer, real, values_getter
+from ccpp_cosim.model import (Model, ModelError, boolean, integer, real, values_getter,
+                              values_setter)
 
 ACTUATORS = (1, 2, 3)
 BLADES = tuple(range(1, N_BLADES + 1))
@@ -216,8 +217,7 @@ class SwashPlateLinkage(Model):
         if flags & stepping.MOVED:
             self._store_outputs()
         else:
-            self.__dict__.update(zip(stepping.STEADY_OUTPUT_NAMES, self._blades.tolist()
-                                     + self._steady_flags.tolist()))
+            _store_steady(self, self._blades.tolist() + self._steady_flags.tolist())
 
     def _sort_out(self, flags: int) -> None:
         """Messages for a step's flags; the stall of a move the linkage cannot take."""
@@ -267,8 +267,10 @@ class SwashPlateLinkage(Model):
     # ------------------------------------------------------------------ outputs
 
     def _store_outputs(self) -> None:
-        self.__dict__.update(zip(stepping.OUTPUT_NAMES, self._reals.tolist()
-                                 + self._integers.tolist() + self._booleans.tolist()))
+        _store_all(self, self._reals.tolist() + self._integers.tolist()
+                   + self._booleans.tolist())
 
 
 _inputs = values_getter(stepping.INPUT_NAMES)
+_store_all = values_setter(stepping.OUTPUT_NAMES)
+_store_steady = values_setter(stepping.STEADY_OUTPUT_NAMES)

@@ -41,7 +41,7 @@ from enum import IntEnum
 import numpy as np
 
 from ccpp_cosim.controller.pid import AntiWindup, DiscretePid, PidGains, PidSettings
-from ccpp_cosim.model import Model, ModelError, boolean, integer, real
+from ccpp_cosim.model import Model, ModelError, boolean, integer, real, values_setter
 from ccpp_cosim.vehicle import stepping
 from ccpp_cosim.vehicle.thrust_map import RotorThrustMap
 
@@ -187,5 +187,8 @@ class AltitudeVehicle(Model):
         self._publish()
 
     def _publish(self) -> None:
-        self.__dict__.update(zip(stepping.REAL_OUTPUTS, self._outputs.tolist()))
+        _store_outputs(self, self._outputs.tolist())
         self.on_ground = bool(self._work[stepping.W_ON_GROUND])
+
+
+_store_outputs = values_setter(stepping.REAL_OUTPUTS)
