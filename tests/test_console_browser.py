@@ -1,20 +1,16 @@
-"""The operator's console driven in a real headless Chromium, against the simulation and the rig
-emulator: what the operator does on the page reaches the controller, the plant answers as its
-own models say, the emergency stop and the access rules hold, and the recorded run replays.
-
-The simulated console runs faster than real time (these tests do not need the wall clock); the
-rig runs are paced to real time, as the console always paces a rig.
-"""
+"""The operator's console driven in a real headless Chromium, on the simulation: what the
+operator does on the page reaches the controller, the plant answers as its own models say, the
+emergency stop and the access rules hold, and the recorded run replays. The console runs faster
+than real time (these tests do not need the wall clock). Each test sets up what it needs (any
+order). The rig's side: tests/test_console_rig.py."""
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import subprocess
 import sys
 import time
 from collections.abc import Iterator
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -26,60 +22,48 @@ from ccpp_cosim.console.browser import HeadlessPanel, chromium_available  # noqa
 if (missing := chromium_available()) is not None:
     pytest.skip(f"no headless browser: {missing}", allow_module_level=True)
 
-from ccpp_cosim.cli import parser  # noqa: E402
-from ccpp_cosim.cli.console import open_console  # noqa: E402
+from console_support import (applied_step, column, console, latest,  # noqa: E402
+                             rows_between, wait_sim)
 from ccpp_cosim.linkage.actuator import PULSES_PER_INCH  # noqa: E402
 from ccpp_cosim.linkage.kinematics import inverse  # noqa: E402
-from ccpp_cosim.console.replay import replay_text  # noqa: E402
-from ccpp_cosim.master import load_system  # noqa: E402
-from ccpp_cosim.systems import resolve  # noqa: E402
 
 DEADBAND_IN = 0.001          # the controller's pitch deadband half-width [in]
 #: README: the speed settles within 1 % of the setpoint and stays there.
 SPEED_TOLERANCE = 0.01
 
 
-def console(out: Path, *options: str, start: bool = True):
-    args = parser().parse_args(["console", "--mode", "in-process", "--port", "0",
-                                "--out", str(out), *options])
-    session, server = open_console(args)
-    if start:
-        session.start()
-    return session, server
+def armed(session, panel) -> None:
+    if not session.state.armed:
+        panel.click("arm")
+        panel.wait_for(lambda: session.state.armed, 30, "the console to arm")
 
 
-def wait_sim(session, seconds: float, timeout: float = 120.0) -> None:
-    """Until the run has advanced ``seconds`` of simulated time."""
-    end = session.t + seconds
-    deadline = time.monotonic() + timeout
-    while session.t < end:
-        assert session.running(), f"the run ended: {session.error}"
-        assert time.monotonic() < deadline, f"the run did not reach t = {end} s"
-        time.sleep(0.02)
+def pitch(session, panel, manual: bool) -> None:
+    if session.state.pitch_manual != manual:
+        panel.click_label("pitch_mode", "manual" if manual else "automatic")
+        panel.wait_for(lambda: session.state.pitch_manual == manual, 30, "the pitch mode")
 
 
-def latest(session, signal: str) -> float:
-    row = session.ring.latest()
-    return float(row[2 + session.signals.index(signal)])
+def drag_collective(panel, pixels: int) -> float:
+    """Drag the collective bar's handle; the setting it shows when let go [deg]."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    handle = panel.find("slider_collective", ".noUi-handle")
+    ActionChains(panel.driver).drag_and_drop_by_offset(handle, pixels, 0).perform()
+    return panel.wait_for(lambda: panel.value("slider_collective", "value_throttled"), 10,
+                          "the slider to move")
 
 
-def rows_between(session, t_from: float, t_to: float) -> np.ndarray:
-    rows, _, _ = session.ring.since(0)
-    return rows[(rows[:, 0] >= t_from - 1e-12) & (rows[:, 0] <= t_to + 1e-12)]
-
-
-def column(session, rows: np.ndarray, signal: str) -> np.ndarray:
-    return rows[:, 2 + session.signals.index(signal)]
-
-
-def applied_step(session, action: str) -> int:
-    """The base step at which the last ``action`` was applied."""
-    for _ in range(1500):
-        steps = [e.step for e in session.log if e.action == action]
-        if steps:
-            return steps[-1]
-        time.sleep(0.02)
-    raise AssertionError(f"no {action} reached the controller")
+def new_setpoint(session, panel, rpm: float) -> int:
+    """Type a desired speed (``rpm``, or 30 rpm less if that is the setpoint already); the base
+    step it was applied at."""
+    if session.state.setpoint_rpm == rpm:
+        rpm -= 30.0
+    done = sum(e.action == "rpm" for e in session.log)
+    panel.type_into("rpm", f"{rpm:g}")
+    panel.wait_for(lambda: sum(e.action == "rpm" for e in session.log) > done, 30,
+                   "the setpoint to reach the controller")
+    return applied_step(session, "rpm")
 
 
 @pytest.fixture(scope="module")
@@ -99,13 +83,9 @@ def sim(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple]:
 
 def test_collective_bar_is_reached_within_the_linkage_quantisation(sim) -> None:
     session, _, panel = sim
-    panel.click("arm")
-    handle = panel.find("slider_collective", ".noUi-handle")
-    from selenium.webdriver.common.action_chains import ActionChains
-
-    ActionChains(panel.driver).drag_and_drop_by_offset(handle, 60, 0).perform()
-    target = panel.wait_for(lambda: panel.value("slider_collective", "value_throttled"), 10,
-                            "the slider to move")
+    armed(session, panel)
+    pitch(session, panel, manual=False)
+    target = drag_collective(panel, 60)
     assert 5.0 < target <= 29.0
     # The linkage's own inverse kinematics: the actuator displacements of that setting.
     wanted = inverse(target, 0.0, 0.0)
@@ -132,8 +112,8 @@ def test_collective_bar_is_reached_within_the_linkage_quantisation(sim) -> None:
 
 def test_manual_jog_moves_an_actuator_by_the_pulses_asked(sim) -> None:
     session, _, panel = sim
-    panel.click_label("pitch_mode", "manual")
-    panel.wait_for(lambda: session.state.pitch_manual, 10, "manual pitch")
+    armed(session, panel)
+    pitch(session, panel, manual=True)
     wait_sim(session, 0.05)
     before = latest(session, "linkage.pulses_2")
     panel.type_into("jog_pulses_2", "37")
@@ -148,19 +128,24 @@ def test_manual_jog_moves_an_actuator_by_the_pulses_asked(sim) -> None:
 
 def test_desired_rpm_is_held_within_the_stated_tolerance(sim) -> None:
     session, _, panel = sim
-    panel.type_into("rpm", "450")
-    step = applied_step(session, "rpm")
+    armed(session, panel)
+    step = new_setpoint(session, panel, 450.0)
+    rpm = session.state.setpoint_rpm
     t_set = session.system.start_time + step * session.system.step
     wait_sim(session, max(0.0, t_set + 1.5 - session.t))
     rows = rows_between(session, t_set + 1.0, t_set + 1.5)
     speed = column(session, rows, "bldc.speed_rpm")
     assert len(speed) > 100
-    assert abs(speed.mean() - 450.0) <= SPEED_TOLERANCE * 450.0
-    assert speed.std() <= SPEED_TOLERANCE * 450.0
+    assert abs(speed.mean() - rpm) <= SPEED_TOLERANCE * rpm
+    assert speed.std() <= SPEED_TOLERANCE * rpm
 
 
 def test_escape_key_is_an_emergency_stop_within_one_step(sim) -> None:
     session, _, panel = sim
+    armed(session, panel)
+    if session.state.setpoint_rpm == 0.0:
+        new_setpoint(session, panel, 450.0)
+        wait_sim(session, 0.3)
     assert latest(session, "controller.enable") == 1.0
     panel.key("\ue00c")  # Escape
     step = applied_step(session, "estop")
@@ -187,7 +172,7 @@ def test_a_second_client_watches_but_cannot_command(sim) -> None:
             "Bokeh.documents[0].get_model_by_name('rpm').value = 600")
         second.wait_for(lambda: "refused" in second.text("message"), 30, "the refusal")
         wait_sim(session, 0.05)
-        assert session.state.setpoint_rpm == 0.0
+        assert session.state.setpoint_rpm != 600.0
         assert not any(e.action == "rpm" and e.values == {"rpm": 600.0} for e in session.log)
     finally:
         second.close()
@@ -199,10 +184,35 @@ def _read(path: Path) -> tuple[list[str], np.ndarray]:
     return rows[0], np.array(rows[1:], dtype=float)
 
 
-def test_the_recorded_run_replays_with_the_same_results(sim, tmp_path: Path) -> None:
-    session, _, panel = sim
-    panel.click("stop")
-    assert session.join(60)
+def test_the_recorded_run_replays_with_the_same_results(tmp_path: Path) -> None:
+    session, server = console(tmp_path / "live", "--speed", "10", "--silence", "5",
+                              start=False)
+    panel = HeadlessPanel(server.url)
+    try:
+        session.start()
+        wait_sim(session, 0.05, timeout=300)
+        armed(session, panel)
+        new_setpoint(session, panel, 300.0)
+        drag_collective(panel, 40)
+        wait_sim(session, 0.3)
+        panel.type_into("gain_kp", "0.005")
+        panel.wait_for(lambda: session.state.gains["speed_kp"] == 0.005, 30, "the new kp")
+        pitch(session, panel, manual=True)
+        panel.type_into("jog_pulses_1", "25")
+        panel.wait_for(lambda: panel.value("jog_pulses_1", "value") == 25, 10, "the count")
+        panel.click("jog_1")
+        applied_step(session, "jog")
+        wait_sim(session, 0.2)
+        panel.key("\ue00c")  # Escape
+        applied_step(session, "estop")
+        wait_sim(session, 0.1)
+        panel.click("stop")
+        assert session.join(60)
+    finally:
+        panel.close()
+        session.stop()
+        session.join(60)
+        server.shutdown()
     assert session.error is None
     replay = session.out_dir / "replay.toml"
     subprocess.run([sys.executable, "-m", "ccpp_cosim.cli", "run", str(replay), "--mode",
@@ -212,91 +222,7 @@ def test_the_recorded_run_replays_with_the_same_results(sim, tmp_path: Path) -> 
     replay_head, again = _read(tmp_path / "replay" / f"{session.system.name}-replay.csv")
     assert head == replay_head
     n = len(live)
-    assert n > 1000 and len(again) >= n
+    assert n > 200 and len(again) >= n
     assert np.array_equal(live, again[:n])
     actions = {e.action for e in session.log}
-    assert {"arm", "setting", "pitch_mode", "jog", "rpm", "estop", "stop"} <= actions
-
-
-# ---------------------------------------------------------------- with the rig emulator
-
-
-@pytest.fixture
-def emulator() -> Iterator[str]:
-    process = subprocess.Popen([sys.executable, "-m", "ccpp_cosim.cli", "rig-emulator",
-                                "--pty"], stdout=subprocess.PIPE, text=True)
-    try:
-        yield process.stdout.readline().strip()
-    finally:
-        process.terminate()
-        process.wait(20)
-
-
-def rig_state(device: str) -> str:
-    lines = subprocess.run([sys.executable, "-m", "ccpp_cosim.cli", "rig-status", device],
-                           capture_output=True, text=True, timeout=60).stdout
-    return next(line for line in lines.splitlines() if "state" in line)
-
-
-def rig_tolerant(system):
-    """The system with a rig link that rides out a loaded machine: the emulator's plant
-    runs in another process, which a machine shared by many jobs may not schedule for tens of
-    milliseconds (a real rig answers at once)."""
-    hil = replace(system.hil, parameters={**system.hil.parameters, "timeout": 0.5,
-                                          "max_link_errors": 10, "watchdog_timeout": 2.0})
-    return system.with_changes(hil=hil)
-
-
-@contextlib.contextmanager
-def hil_console(tmp_path: Path, device: str, *options: str) -> Iterator[tuple]:
-    """A console on the rig, armed at 300 rpm, with its page open."""
-    # The page first: a browser starting on a loaded machine could hold the host up for
-    # longer than the rig's watchdog (0.5 s) allows.
-    system = tmp_path / "ccpp-loaded-link.toml"
-    system.write_text(replay_text(rig_tolerant(load_system(resolve("ccpp"))), [], 10.0))
-    session, server = console(tmp_path / "hil", str(system), "--hil", device, *options,
-                              start=False)
-    panel = HeadlessPanel(server.url)
-    try:
-        session.start()
-        wait_sim(session, 0.1, timeout=300)
-        panel.click("arm")
-        panel.type_into("rpm", "300")
-        applied_step(session, "rpm")
-        wait_sim(session, 0.3)
-        assert latest(session, "rig.rig_state") == 2.0  # RUNNING
-        assert latest(session, "controller.enable") == 1.0
-        yield session, server, panel
-    finally:
-        panel.close()
-        session.stop()
-        session.join(30)
-        server.shutdown()
-
-
-def test_emergency_stop_on_the_rig_makes_it_report_its_safe_state(tmp_path: Path,
-                                                                 emulator: str) -> None:
-    with hil_console(tmp_path, emulator) as (session, _, panel):
-        panel.click("estop")
-        assert session.join(30)
-        step = applied_step(session, "estop")
-        assert session.t == session.system.start_time + step * session.system.step
-        assert session.error is None
-    assert "IDLE" in rig_state(emulator)
-    # the replay is the simulated system: the plant models in place of the rig
-    replay = load_system(session.out_dir / "replay.toml")
-    assert {"bldc", "linkage", "propeller"} <= {c.name for c in replay.components}
-    gains = session.system.component("controller").parameters  # the [hil] table's
-    assert replay.component("controller").parameters["speed_kp"] == gains["speed_kp"]
-    assert replay.stop_time == session.t
-
-
-def test_a_closed_tab_during_a_rig_run_makes_the_rig_safe(tmp_path: Path,
-                                                          emulator: str) -> None:
-    with hil_console(tmp_path, emulator, "--silence", "1") as (session, _, panel):
-        panel.close()
-        assert session.join(30)
-        stop = next(e for e in session.log if e.action == "estop")
-        assert "silent" in stop.client
-        assert session.error is None
-    assert "IDLE" in rig_state(emulator)
+    assert {"arm", "rpm", "setting", "gains", "pitch_mode", "jog", "estop", "stop"} <= actions
