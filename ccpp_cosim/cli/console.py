@@ -115,7 +115,7 @@ def open_console(args: argparse.Namespace):  # noqa: ANN201
     spec = with_panel_outputs(_prepared(_options(args, args.hil)))
     check_system(spec)
     replay_system = _replay_system(args, spec)
-    out = _run_folder(args, f"{replay_system.name}-console")
+    out = _run_folder(args, f"{spec.name}-console")
     session = ConsoleSession(spec, out, replay_system=replay_system, mode=args.mode,
                              fmu_dir=args.fmu_dir, hil=bool(args.hil), speed=args.speed,
                              paused=args.paused, seat=ControlSeat(args.silence))
