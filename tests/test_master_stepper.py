@@ -232,3 +232,136 @@ def test_without_a_compiler_the_master_says_so_once_and_steps_one_call_at_a_time
     assert len(list((tmp_path / "stepper-cache").glob("stepper-*.so"))) == 1
     assert ((tmp_path / "first" / "chain.csv").read_bytes()
             == (tmp_path / "with" / "chain.csv").read_bytes())
+
+
+# Recording by the stepper: the batch that ends the common step fills each row of the results'
+# block itself (decimation 1, no String recorded); the rows written from Python are the initial
+# and the last (or the one an end request or an interrupt leaves).
+
+@pytest.fixture
+def python_rows(monkeypatch: pytest.MonkeyPatch) -> list[float]:
+    """The times [s] of the rows that ResultWriter.write is called for (from Python)."""
+    from ccpp_cosim.master import results
+
+    written: list[float] = []
+    for name in ("write", "_write_one"):
+        original = getattr(results.ResultWriter, name)
+
+        def counting(self, time: float, original=original) -> None:
+            written.append(time)
+            original(self, time)
+        monkeypatch.setattr(results.ResultWriter, name, counting)
+    return written
+
+
+def test_rows_the_stepper_records_across_blocks_are_those_of_python(
+        native_fmu: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        python_rows: list[float]) -> None:
+    """20 000 steps: past a block of 16 384 rows and many flush checks of 64 rows."""
+    data = _counter_chain(native_fmu, "gauss-seidel")
+    data["system"].update(step=0.001, stop_time=20.0)
+    _run(data, tmp_path / "batched", True, monkeypatch)
+    assert python_rows == [0.0, 20.0]
+    python_rows.clear()
+    _run(data, tmp_path / "single", False, monkeypatch)
+    assert len(python_rows) == 20_001
+    assert ((tmp_path / "batched" / "chain.csv").read_bytes()
+            == (tmp_path / "single" / "chain.csv").read_bytes())
+    rows = read_results(tmp_path / "batched" / "chain.csv")[0]
+    k = np.arange(20_001)
+    np.testing.assert_array_equal(np.round(rows["time"] / 0.001), k)
+    np.testing.assert_array_equal(rows["n3.count"], k)  # the steps each FMU took
+    np.testing.assert_array_equal(rows["n3.y"], 1.5 * rows["n1.y"])
+
+
+def test_a_non_finite_output_stops_a_recorded_run_at_the_last_finite_row(
+        native_fmu: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        python_rows: list[float]) -> None:
+    """n3's output turns NaN in the step from 0.3 s: the stepper has recorded that step's row
+    when the master's finite check finds it, and takes it back (the Python path never writes
+    it)."""
+    data = _counter_chain(native_fmu, "gauss-seidel", n3={"fail_time": 0.3, "fail_status": 5})
+    errors = []
+    for batched in (True, False):
+        with pytest.raises(SimulationError) as caught:
+            _run(data, tmp_path / str(batched), batched, monkeypatch)
+        errors.append(str(caught.value))
+        record = json.loads((tmp_path / str(batched) / "run.json").read_text())
+        assert record["status"] == "error" and record["steps"] == 30
+    assert python_rows[0] == 0.0 and len(python_rows) == 1 + 31  # only the initial row batched
+    assert errors[0] == errors[1] and "n3" in errors[0]
+    assert ((tmp_path / "True" / "chain.csv").read_bytes()
+            == (tmp_path / "False" / "chain.csv").read_bytes())
+    rows = read_results(tmp_path / "True" / "chain.csv")[0]
+    np.testing.assert_array_equal(np.round(rows["time"] / 0.01), np.arange(31))
+    assert np.isfinite(rows["n3.y"]).all()
+
+
+@pytest.mark.parametrize("fraction", [1.0, 0.5])
+def test_the_recording_fmu_ending_the_run_keeps_the_rows_of_completed_steps(
+        edges_fmus: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        python_rows: list[float], fraction: float) -> None:
+    """One batch (e1, e2) records; e2 asks to end the run in its 4th step, having done all of it
+    (its row is on disk) or half (the last row is that of the step before)."""
+    data = _edges_pair(edges_fmus["variable"])
+    del data["components"]["gain"], data["components"]["e3"]
+    data["connections"] = [c for c in data["connections"]
+                           if c["from"].startswith("e1") and c["to"].startswith("e2")]
+    data["outputs"]["signals"] = ["e1.w", "e2.w_echo", "e2.level", "e2.flag", "e2.gear",
+                                  "e2.count"]
+    data["components"]["e2"]["parameters"] = {"end_count": 4, "end_fraction": fraction}
+    batched, _ = _both(data, tmp_path, monkeypatch)
+    assert batched.native_batches == [("e1", "e2")]
+    record = json.loads((tmp_path / "batched" / "run.json").read_text())
+    assert record["status"] == "terminated"
+    rows = read_results(tmp_path / "batched" / "pair.csv")[0]
+    last = 4 if fraction == 1.0 else 3
+    np.testing.assert_array_equal(np.round(rows["time"] / 0.1), np.arange(last + 1))
+    np.testing.assert_array_equal(rows["e2.count"], np.arange(last + 1))
+    assert python_rows[0] == 0.0
+
+
+def test_an_interrupt_mid_block_keeps_the_rows_the_stepper_recorded(
+        native_fmu: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """SIGINT by pid at t = 2.345 s of a 10 s run in 1 ms steps, in a block (rows 0..2345 on
+    disk, the interrupted step's included), the same as one call at a time."""
+    import os
+    import signal
+
+    from ccpp_cosim.master import SimulationInterrupted
+
+    data = _counter_chain(native_fmu, "gauss-seidel")
+    data["system"].update(step=0.001, stop_time=10.0)
+
+    def interrupt_at(time: float) -> None:
+        if abs(time - 2.345) < 1e-9:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    for batched in (True, False):
+        with monkeypatch.context() as patch:
+            patch.setenv(native_step.ENVIRONMENT_SWITCH, "1" if batched else "0")
+            simulation = Simulation(parse_system(data), mode="fmu")
+            with pytest.raises(SimulationInterrupted):
+                simulation.run(tmp_path / str(batched), progress=False, on_step=interrupt_at)
+        record = json.loads((tmp_path / str(batched) / "run.json").read_text())
+        assert record["status"] == "interrupted" and record["steps"] == 2345
+    assert ((tmp_path / "True" / "chain.csv").read_bytes()
+            == (tmp_path / "False" / "chain.csv").read_bytes())
+    rows = read_results(tmp_path / "True" / "chain.csv")[0]
+    np.testing.assert_array_equal(rows["n3.count"], np.arange(2346))
+
+
+def test_a_recorded_string_or_decimation_leaves_the_rows_to_python(
+        edges_fmus: dict[str, Path], native_fmu: Path, tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch, python_rows: list[float]) -> None:
+    strings = _edges_pair(edges_fmus["variable"])
+    strings["outputs"]["signals"].append("e3.text")
+    _both(strings, tmp_path / "strings", monkeypatch)
+    assert len(python_rows) == 2 * 11
+    python_rows.clear()
+    decimated = _counter_chain(native_fmu, "gauss-seidel")
+    decimated["outputs"]["decimation"] = 7
+    _both(decimated, tmp_path / "decimated", monkeypatch)
+    rows = read_results(tmp_path / "decimated" / "batched" / "chain.csv")[0]
+    np.testing.assert_array_equal(np.round(rows["time"] / 0.01), [0, 7, 14, 21, 28, 35, 42, 49, 50])
+    assert len(python_rows) == 2 * 9

@@ -19,6 +19,11 @@ results, slower, said in one logged line.
 A status worse than Warning stops the batch where it happened; the FMU and function are named
 exactly as on the Python path, and a Discard that asks to end the run is noted and the batch
 resumed after it (the other FMUs finish the step).
+
+The batch that ends the common step may also record it (:meth:`NativeBatch.record_into`): each
+step it completes in one call fills the next row of the results' block, as
+:meth:`~ccpp_cosim.master.results.ResultWriter.write` would, and Python sees the rows once every
+64 (a flush check) and when the block is full.
 """
 
 from __future__ import annotations
@@ -66,13 +71,26 @@ class _Fmu(ctypes.Structure):
                 ("convert_scale", ctypes.c_void_p), ("convert_offset", ctypes.c_void_p)]
 
 
+class _Record(ctypes.Structure):
+    """``ccpp_record`` of stepper.c."""
+
+    _fields_ = [("times", ctypes.c_void_p), ("blocks", _pointers), ("buses", _pointers),
+                ("row_bytes", _three), ("n_blocks", ctypes.c_int64), ("row", ctypes.c_int64),
+                ("sync_at", ctypes.c_int64)]
+
+
 class _Batch(ctypes.Structure):
     """``ccpp_batch`` of stepper.c."""
 
     _fields_ = [("fmus", ctypes.c_void_p), ("n", ctypes.c_int64), ("jacobi", ctypes.c_int64),
                 ("real", ctypes.c_void_p), ("integer", ctypes.c_void_p),
                 ("boolean", ctypes.c_void_p),
-                ("position", ctypes.c_int64), ("kind", ctypes.c_int64)]
+                ("position", ctypes.c_int64), ("kind", ctypes.c_int64), ("record", _Record)]
+
+
+SYNC = -1  # stepper.c: the recorded rows are due to be seen (nothing stepped)
+#: Rows between two looks at the recorded block (the flush check of ResultWriter.write).
+SYNC_ROWS = 64
 
 
 def stepper_cache_root() -> Path:
@@ -130,7 +148,7 @@ def load_stepper() -> Any:
             _log.warning("ccpp-cosim: no native stepper (%s): FMUs are stepped one call at a "
                          "time (same results, slower)", _REFUSED)
             return None
-        step.argtypes = [ctypes.c_void_p, ctypes.c_double]
+        step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double]
         step.restype = ctypes.c_int
         _STEP = step
     return _STEP
@@ -173,6 +191,8 @@ class NativeBatch:
         self._pointer = ctypes.addressof(self._batch)
         self._n = len(members)
         self._jacobi = jacobi
+        self._writer: Any = None
+        self._block: Any = None  # the block the C side fills (kept alive with the batch)
 
     def _fill(self, entry: _Fmu, component: FmuComponent, dt: float, conversions: Any) -> None:
         tables = component.exchange_tables()
@@ -209,13 +229,59 @@ class NativeBatch:
             entry.convert_from, entry.convert_to = source.ctypes.data, target.ctypes.data
             entry.convert_scale, entry.convert_offset = scale.ctypes.data, offset.ctypes.data
 
-    def run(self, time: float, after: float) -> SimulationTerminated | None:
-        """Exchange and step every member from ``time`` to ``after`` [s]; the first member's
-        request to end the run, if one asked (the others finish the step); a fault raised."""
-        status = self._step(self._pointer, time)
-        return self._settle(status, time, after) if status else None
+    def run(self, time: float, after: float, reached: float) -> SimulationTerminated | None:
+        """Exchange and step every member from ``time`` to ``after`` [s] (a recording batch
+        records the step at ``reached`` [s]); the first member's request to end the run, if one
+        asked (the others finish the step); a fault raised."""
+        status = self._step(self._pointer, time, reached)
+        return self._settle(status, time, after, reached) if status else None
 
-    def _settle(self, status: int, time: float, after: float) -> SimulationTerminated | None:
+    def record_into(self, writer: Any) -> None:
+        """Record every step this batch completes in one call into ``writer``'s blocks (a
+        :class:`~ccpp_cosim.master.results.ResultWriter` recording no String), after the rows
+        it holds; until :meth:`stop_recording`."""
+        self._writer = writer
+        self._point_at_block()
+
+    def _point_at_block(self) -> None:
+        times, targets, row, rows = self._writer.shared_block()
+        record = self._batch.record
+        for b, (block, bus) in enumerate(targets):
+            record.blocks[b], record.buses[b] = block.ctypes.data, bus.ctypes.data
+            record.row_bytes[b] = bus.nbytes
+        record.n_blocks, record.row = len(targets), row
+        record.sync_at = min(rows, (row // SYNC_ROWS + 1) * SYNC_ROWS)
+        record.times = times.ctypes.data
+        self._block = (times, targets)
+
+    def _sync(self) -> None:
+        if self._writer.filled(self._batch.record.row):
+            self._point_at_block()
+        else:
+            record = self._batch.record
+            record.sync_at = min(self._writer.block_rows, record.row + SYNC_ROWS)
+
+    def unrecord(self, reached: float) -> None:
+        """Take back the row of the step that reached ``reached`` [s], if this batch recorded
+        it (a step that a later fault or another component's end request undid)."""
+        record = self._batch.record
+        if self._writer is not None and record.row and self._block[0][record.row - 1] == reached:
+            record.row -= 1
+
+    def stop_recording(self, hand_off: bool = True) -> None:
+        """Give the writer the rows recorded (handed off when the block is full, unless not
+        ``hand_off``: the writer is closing) and record no more."""
+        if self._writer is not None:
+            record = self._batch.record
+            record.times = None
+            self._writer.filled(record.row, hand_off)
+            self._writer = self._block = None
+
+    def _settle(self, status: int, time: float, after: float, reached: float
+                ) -> SimulationTerminated | None:
+        if status == SYNC:
+            self._sync()
+            return self.run(time, after, reached)
         ended = None
         batch = self._batch
         while status:
@@ -231,5 +297,5 @@ class NativeBatch:
             outcome = component.step_outcome(time, self._steps[index], status)
             ended = ended or outcome
             batch.position = position + 1
-            status = self._step(self._pointer, time)
+            status = self._step(self._pointer, time, reached)
         return ended

@@ -1,7 +1,8 @@
 """Results on disk, recorded off the stepping loop.
 
 Each recorded step costs the loop one copy of each typed bus into a block of rows (no
-formatting, no call per signal); full blocks (or every ``flush_interval`` s, for slow runs) go
+formatting, no call per signal; the master's native stepper makes that copy itself, see
+:meth:`ResultWriter.shared_block`); full blocks (or every ``flush_interval`` s, for slow runs) go
 to a writer thread, which picks the recorded columns, formats and writes them, and flushes the
 file. With pyarrow the formatting runs in Arrow's C++ code outside the interpreter's lock, so it
 overlaps the stepping where a core is free, and on request a Parquet twin of the CSV is written
@@ -120,6 +121,27 @@ class ResultWriter:
         if row == self._block_rows or not row & 63 and self._flush_due():
             self._hand_off()
 
+    @property
+    def block_rows(self) -> int:
+        """Rows in a block."""
+        return self._block_rows
+
+    def shared_block(self) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]], int, int]:
+        """The current block, for a recorder that fills rows itself (the master's native
+        stepper): its times [s], (block, bus) for each recorded bus (a row of the block is a
+        copy of the bus), the next row to fill, and the rows it has."""
+        return self._times, self._targets, self._row, self._block_rows
+
+    def filled(self, row: int, hand_off: bool = True) -> bool:
+        """The rows of the current block before ``row`` were filled by that recorder: with
+        ``hand_off``, the block goes to the writer thread when full or due for a flush (as in
+        :meth:`write`). True when a new block was started."""
+        self._row = row
+        if hand_off and (row == self._block_rows or self._flush_due()):
+            self._hand_off()
+            return self._row == 0 and row > 0
+        return False
+
     def _write_one(self, time: float) -> None:
         """:meth:`write` where the recorded signals are all on one bus (most systems)."""
         row = self._row
@@ -188,7 +210,10 @@ class ResultWriter:
             table = _pa.table([_pa.array(a.tolist() if a.dtype == object else a) for a in arrays],
                               names=[f"c{k}" for k in range(len(arrays))])
             sink = _pa.BufferOutputStream()
-            _pa_csv.write_csv(table, sink, _pa_csv.WriteOptions(include_header=False))
+            # The block in one batch: the same text as Arrow's default batches of 1024 rows,
+            # for about a fifth less of the thread's time.
+            _pa_csv.write_csv(table, sink, _pa_csv.WriteOptions(include_header=False,
+                                                                batch_size=max(1, n)))
             self._file.write(sink.getvalue().to_pybytes())
             if self._parquet_path is not None:
                 self._write_parquet(table)

@@ -300,6 +300,8 @@ class Simulation:
         self._h, self._t0, self._real = system.step, system.start_time, self.buses["Real"]
         #: The components stepped by one native call each common step, per batch.
         self.native_batches: list[tuple[str, ...]] = []
+        #: The native batch that ends the common step, where one does (it can record it).
+        self._last_batch: NativeBatch | None = None
         self._plan = self._native_plan()
         self._common = (self._run_plan if self._plan is not None else
                         self._run_plain if self._single_rate and self.algorithm == "gauss-seidel"
@@ -323,7 +325,8 @@ class Simulation:
             component.read_outputs(self.buses, system.start_time)
         self._check_finite(system.start_time)
 
-    def _native_plan(self) -> list[Callable[[float, float], SimulationTerminated | None]] | None:
+    def _native_plan(self) -> list[Callable[[float, float, float], SimulationTerminated | None]
+                                   ] | None:
         """The common step (one rate, full length) as native batches of consecutive FMUs
         (:mod:`ccpp_cosim.master.native_step`) between Python steps of the other components,
         in stepping order; None where no FMU can be batched (or Jacobi mixes in others)."""
@@ -336,7 +339,7 @@ class Simulation:
         step = load_stepper()
         if step is None:
             return None
-        plan: list[Callable[[float, float], SimulationTerminated | None]] = []
+        plan: list[Callable[[float, float, float], SimulationTerminated | None]] = []
         members: list[tuple[FmuComponent, float, Any]] = []
 
         def batch_members() -> None:
@@ -344,6 +347,7 @@ class Simulation:
                 batch = NativeBatch(step, members, self.buses, jacobi)
                 plan.append(batch.run)
                 self.native_batches.append(tuple(c.name for c in batch.components))
+                self._last_batch = batch
                 members.clear()
 
         for (component, _, dt, converts), native in zip(self._stepping, batchable):
@@ -353,16 +357,17 @@ class Simulation:
             else:
                 batch_members()
                 plan.append(self._python_step(component, dt, converts))
+                self._last_batch = None
         batch_members()
         return plan
 
     def _python_step(self, component: Component, dt: float, converts: bool
-                     ) -> Callable[[float, float], SimulationTerminated | None]:
+                     ) -> Callable[[float, float, float], SimulationTerminated | None]:
         write, do_step, read, buses = (component.write_inputs, component.do_step,
                                        component.read_outputs, self.buses)
         name = component.name if converts else None
 
-        def run(time: float, after: float) -> SimulationTerminated | None:
+        def run(time: float, after: float, reached: float) -> SimulationTerminated | None:
             if name is not None:
                 self._convert_inputs(name)
             write(buses, time)
@@ -384,8 +389,8 @@ class Simulation:
         if n_steps is None:
             n_steps = self._n_steps
         if self._common is not None and k + self._longest_rate < n_steps:
-            self._common(time, time + h)
             reached = self._t0 + (k + 1) * h
+            self._common(time, time + h, reached)
         else:
             reached = self._general_step(k, n_steps, time)
         if self._real.dot(self._zeros) != 0.0:  # NaN or inf somewhere (x · 0 is 0 for finite x)
@@ -397,13 +402,14 @@ class Simulation:
         while events and events[0].time <= time + 1e-9 * h:
             self._apply_event(events.pop(0), time)
 
-    def _run_plan(self, time: float, after: float) -> None:
-        """The common step with FMUs batched natively (:meth:`_native_plan`)."""
+    def _run_plan(self, time: float, after: float, reached: float) -> None:
+        """The common step with FMUs batched natively (:meth:`_native_plan`), ending at
+        ``after`` [s] (``reached`` [s] as the run counts it, for a row the stepper records)."""
         for run in self._plan:
-            if (ended := run(time, after)) is not None:
+            if (ended := run(time, after, reached)) is not None:
                 self._note_end(ended)
 
-    def _run_plain(self, time: float, after: float) -> None:
+    def _run_plain(self, time: float, after: float, reached: float) -> None:
         """The common Gauss–Seidel step: every component, full length, one call at a time."""
         buses = self.buses
         for write, do_step, read, dt, name in self._plain:
@@ -511,6 +517,7 @@ class Simulation:
         chunk = max(1, n_steps // 200)
         time = system.start_time
         done = 0  # steps completed
+        recorder: NativeBatch | None = None
         requested = interrupts.requested
         with interrupts.catching_interrupts():
             try:
@@ -523,10 +530,20 @@ class Simulation:
                     pacer.start()
                 decimation = system.decimation
                 full_from, full_to = self._full_rate_steps()
+                recorder = self._native_recorder(writer)
+                native_until = n_steps - 1 if recorder is not None else 0  # its rows' steps
                 advance, write, received = self.advance, writer.write, interrupts.received
                 for k in range(n_steps):
-                    reached = advance(k, n_steps)
+                    try:
+                        reached = advance(k, n_steps)
+                    except BaseException:
+                        if recorder is not None:  # a fault after the stepper recorded the step
+                            recorder.unrecord(self._t0 + (k + 1) * self._h)
+                        raise
                     if self.ended is not None:
+                        if recorder is not None:  # recorded where another component ended it
+                            recorder.unrecord(reached)
+                            recorder.stop_recording()
                         result.steps, result.end_time = done, time
                         self._end_on_request(result, reached, k, writer)
                         break
@@ -534,7 +551,9 @@ class Simulation:
                     done = k + 1
                     written = (done % decimation == 0 or done == n_steps
                                or full_from <= done <= full_to)
-                    if written:
+                    if written and done > native_until:
+                        if recorder is not None:
+                            recorder.stop_recording()
                         write(time)
                     if on_step is not None:
                         on_step(time)
@@ -567,6 +586,8 @@ class Simulation:
                 bar.close()
                 self.close()
                 try:
+                    if recorder is not None:
+                        recorder.stop_recording(hand_off=False)
                     writer.close()
                 except ResultsError as error:
                     if result.status in ("ok", "terminated"):
@@ -581,6 +602,17 @@ class Simulation:
                                          else dict(report))
                     self._write_summary(out_dir, result, started)
         return result
+
+    def _native_recorder(self, writer: ResultWriter) -> NativeBatch | None:
+        """The native batch that records each common step it completes itself, started on
+        ``writer``: where such a batch ends the common step, every step is recorded
+        (decimation 1) and no String is; otherwise None (rows written from Python)."""
+        batch = self._last_batch
+        if (batch is None or self._plan is None or self.system.decimation != 1
+                or any(kind == "String" for kind, _ in self.recorded_columns)):
+            return None
+        batch.record_into(writer)
+        return batch
 
     def _end_on_request(self, result: RunResult, reached: float, k: int,
                         writer: ResultWriter) -> None:

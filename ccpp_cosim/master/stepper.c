@@ -14,6 +14,11 @@
  * The batch is a sequence of operations (3 per FMU) and stops at the first status worse than
  * Warning, saying where: the caller names the FMU and function exactly as the one-call-at-a-time
  * path does, and resumes after an operation it accepts (a Discard that asks to end the run).
+ *
+ * A batch may record each step it completes in one go (no status worse than Warning): the row's
+ * time and a copy of each recorded bus go into the next row of the results' block
+ * (ccpp_cosim/master/results.py), so that the caller sees a row only every ``sync_at`` rows,
+ * when the call returns SYNC before stepping (the block full, or due for a flush check).
  */
 
 #include <stdint.h>
@@ -50,6 +55,18 @@ typedef struct {
 } ccpp_fmu;
 
 typedef struct {
+    double *times;                            /* the block's times; NULL: nothing recorded */
+    char *blocks[KINDS];                      /* the block of each recorded bus (row after row) */
+    const void *buses[KINDS];
+    int64_t row_bytes[KINDS];                 /* one bus's size [bytes] */
+    int64_t n_blocks;
+    int64_t row;                              /* the next row to fill */
+    int64_t sync_at;                          /* return SYNC before filling this row */
+} ccpp_record;
+
+enum { SYNC = -1 };
+
+typedef struct {
     const ccpp_fmu *fmus;
     int64_t n;
     int64_t jacobi;      /* 1: every FMU's inputs, then every doStep, then every FMU's outputs */
@@ -58,6 +75,7 @@ typedef struct {
     int32_t *boolean;
     int64_t position;    /* the operation to start at (0 after a completed batch); the failed one */
     int64_t kind;        /* the type of the set or get that failed */
+    ccpp_record record;
 } ccpp_batch;
 
 static int write_inputs(const ccpp_fmu *f, const ccpp_batch *buses, int64_t *failed_kind)
@@ -130,13 +148,29 @@ static int read_outputs(const ccpp_fmu *f, int64_t *failed_kind)
     return fmi2OK;
 }
 
+static void record_row(ccpp_record *record, double row_time)
+{
+    const int64_t row = record->row;
+    record->times[row] = row_time;
+    for (int64_t b = 0; b < record->n_blocks; ++b)
+        memcpy(record->blocks[b] + row * record->row_bytes[b], record->buses[b],
+               (size_t)record->row_bytes[b]);
+    record->row = row + 1;
+}
+
 /* Run the batch's operations from ``batch->position`` on, at communication point ``time``
  * [s]: 0 when all are done (position back to 0), else the status of the operation that failed,
  * with ``position`` (FMU * 3 + phase for Gauss-Seidel, phase * n + FMU for Jacobi) and ``kind``
- * saying which; the caller may resume after it by calling again with position + 1. */
-int ccpp_step(ccpp_batch *batch, double time)
+ * saying which; the caller may resume after it by calling again with position + 1. A batch that
+ * records fills a row at ``row_time`` [s] after a step done in this one call, and returns SYNC
+ * instead of starting a step when its row counter reached ``sync_at``. */
+int ccpp_step(ccpp_batch *batch, double time, double row_time)
 {
     const int64_t n = batch->n, jacobi = batch->jacobi;
+    const int whole = batch->position == 0;
+    ccpp_record *record = &batch->record;
+    if (whole && record->times != NULL && record->row >= record->sync_at)
+        return SYNC;
     for (int64_t op = batch->position; op < n * PHASES; ++op) {
         const int64_t index = jacobi ? op % n : op / PHASES;
         const int64_t phase = jacobi ? op / n : op % PHASES;
@@ -154,5 +188,7 @@ int ccpp_step(ccpp_batch *batch, double time)
         }
     }
     batch->position = 0;
+    if (whole && record->times != NULL)
+        record_row(record, row_time);
     return 0;
 }
