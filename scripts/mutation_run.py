@@ -71,23 +71,23 @@ EXCHANGE = ("Component.bind,Component.set_values,Component.check_finite,"
 
 PACKAGES: dict[str, Package] = {
     "linkage": Package(
-        modules=("ccpp_cosim/linkage/polynomial.py", "ccpp_cosim/linkage/kinematics.py",
-                 "ccpp_cosim/linkage/blades.py"),
+        modules=tuple(f"ccpp_cosim/linkage/{name}.py" for name in (
+            "polynomial", "kinematics", "blades", "actuator", "feedback", "settings", "stepping")),
         tests=("tests/test_pins_linkage.py", "tests/test_linkage.py", "tests/test_linkage_model.py",
                "tests/test_properties_linkage.py"),
         sample=60),
     "bldc": Package(
         modules=tuple(f"ccpp_cosim/bldc/{name}.py" for name in (
             "amplifier", "average", "commutation", "first_order", "hall", "layout", "mechanics",
-            "motor", "parameters", "phases", "switching")),
+            "motor", "parameters", "phases", "step", "switching")),
         tests=("tests/test_pins_bldc.py", "tests/test_bldc.py", "tests/test_properties_bldc.py"),
         sample=60),
     "propeller": Package(
-        modules=("ccpp_cosim/propeller/sections.py", "ccpp_cosim/propeller/elements.py",
-                 "ccpp_cosim/propeller/airfoil.py"),
+        modules=tuple(f"ccpp_cosim/propeller/{name}.py" for name in (
+            "sections", "elements", "airfoil", "pitt_peters", "step_kernel")),
         tests=("tests/test_pins_propeller.py", "tests/test_propeller_kernel.py",
                "tests/test_propeller.py", "tests/test_propeller_model.py",
-               "tests/test_properties_propeller.py"),
+               "tests/test_propeller_speedup.py", "tests/test_properties_propeller.py"),
         sample=50),
     "master": Package(
         modules=("ccpp_cosim/master/graph.py", "ccpp_cosim/master/runner.py",
@@ -96,10 +96,11 @@ PACKAGES: dict[str, Package] = {
                "tests/test_master_edges.py"),
         sample=80),
     "controller": Package(
-        modules=("ccpp_cosim/controller/pid.py", "ccpp_cosim/controller/speed_loop.py",
-                 "ccpp_cosim/controller/pitch_loop.py"),
+        modules=tuple(f"ccpp_cosim/controller/{name}.py" for name in (
+            "pid", "speed_loop", "pitch_loop", "samples")),
         tests=("tests/test_pins_controller.py", "tests/test_controller_pid.py",
-               "tests/test_controller_speed.py", "tests/test_controller_pitch.py"),
+               "tests/test_controller_speed.py", "tests/test_controller_pitch.py",
+               "tests/test_controller_samples.py"),
         sample=80),
     "protocol": Package(
         modules=("ccpp_cosim/hw/protocol.py",),
