@@ -8,13 +8,17 @@ Target for ours: <= 1.3x the hand-written loop.
 
 Three chained native C FMUs that do almost nothing (tests/native/native_counter.c, compiled
 here with gcc; 100 000 steps), where the master's own costs show:
-1. ccpp-cosim's master recording its three outputs at every step (CSV, and Parquet with pyarrow),
-   with its native stepper (one call per step for the three FMUs), without it
-   (CCPP_COSIM_STEPPER=0: one ctypes call per set, doStep and get), and the master of commit
-   a22632a (before the stepper; in a process of its own, bench/baseline.py);
-2. the same master recording only the first and last rows (decimation = steps), for reference;
+1. ccpp-cosim's master recording its three outputs at every step (CSV), with its native
+   stepper (one call per step for the three FMUs, which fills the rows too), without it
+   (CCPP_COSIM_STEPPER=0: one ctypes call per set, doStep and get), the master of commit
+   e3fc698 (the stepper, rows recorded from Python) and that of a22632a (before the stepper),
+   each in a process of its own (bench/baseline.py), after a warm-up run;
+2. the same masters (now and e3fc698) recording only the first and last rows (decimation =
+   steps): what recording every step costs is the CPU ratio of 1. to 2. (target, issue 15:
+   <= 1.1x), the stepper filling the rows itself now;
 3. a hand-written fmpy loop on raw ctypes calls that records nothing.
 Target (issue 15): ours recording every step <= 1.1x the hand-written loop.
+A run's time is the run's alone (not the check of its rows after).
 
 The master's own cost in process (issue 19): the default system (ccpp_cosim/systems/ccpp.toml)
 in process with every model's step replaced by nothing, so that what is left per 2 ms step is the
@@ -38,7 +42,6 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -58,6 +61,9 @@ from ccpp_cosim.master import parse_system, run_system
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from baseline import BASE_COMMIT, base_tree, measure  # noqa: E402
+
+#: The master before its stepper recorded rows itself (issue 15).
+RECORDING_COMMIT = "e3fc698"
 
 ROOT = Path(__file__).resolve().parents[1]
 WRAPPER = ROOT / "tests" / "fmus" / "lag" / "ccpp_test_lag_fmu.py"
@@ -188,33 +194,23 @@ def native_system(fmu: Path, steps: int, decimation: int) -> dict:
             "outputs": {"signals": ["n1.y", "n2.y", "n3.y"], "decimation": decimation}}
 
 
-def ours_native(fmu: Path, steps: int, decimation: int, out: Path) -> tuple[float, float]:
-    start = time.perf_counter()
+def ours_native(fmu: Path, steps: int, decimation: int, out: Path) -> tuple[float, float, float]:
+    """(wall, CPU of every thread, last value) of the run alone (the check of its rows after)."""
+    start, cpu = time.perf_counter(), time.process_time()
     result = run_system(parse_system(native_system(fmu, steps, decimation)), out, mode="fmu")
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     rows = result.csv.read_text().splitlines()
     assert len(rows) == 2 + steps // decimation, len(rows)
-    return wall, float(rows[-1].split(",")[-1])
-
-
-def without_stepper(run):
-    """``run`` with the master stepping FMUs one call at a time (CCPP_COSIM_STEPPER=0)."""
-    def wrapped():
-        os.environ["CCPP_COSIM_STEPPER"] = "0"
-        try:
-            return run()
-        finally:
-            del os.environ["CCPP_COSIM_STEPPER"]
-    return wrapped
+    return wall, cpu, float(rows[-1].split(",")[-1])
 
 
 def native_worker(arguments: dict) -> tuple[float, float, float]:
     """(wall, CPU, last value) of :func:`ours_native` in a process of its own, on the code its
-    PYTHONPATH points at."""
-    cpu = time.process_time()
-    wall, value = ours_native(Path(arguments["fmu"]), arguments["steps"], arguments["decimation"],
-                              Path(arguments["out"]))
-    return wall, time.process_time() - cpu, value
+    PYTHONPATH points at, after a warm-up run of 1000 steps (a process's first run loads and
+    initialises what later runs find ready, as they do in the benchmark's own process)."""
+    fmu, steps, out = Path(arguments["fmu"]), arguments["steps"], Path(arguments["out"])
+    ours_native(fmu, 1000, min(arguments["decimation"], 1000), out)
+    return ours_native(fmu, steps, arguments["decimation"], out)
 
 
 def in_process_master_worker(arguments: dict) -> float:
@@ -336,56 +332,82 @@ def main() -> None:
     parser.add_argument("--native-steps", type=int, default=100_000)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--system-stop-time", type=float, default=2.0)
+    parser.add_argument("--native-only", action="store_true",
+                        help="only the chain of native C FMUs (what recording costs)")
     parser.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
         print(json.dumps(WORKERS[args.worker[0]](json.loads(args.worker[1]))))
         return
-    steps = int(round(args.stop_time / STEP))
     script = Path(__file__).resolve()
     with tempfile.TemporaryDirectory(prefix="ccpp_bench_") as tmp:
         base = base_tree(Path(tmp) / "base")
-        per_step = {}
-        for _ in range(args.repeat):
-            for label, tree in ((f"master {BASE_COMMIT}", base), ("master now", ROOT)):
-                value = measure(tree, script, "in-process-master",
-                                {"steps": 20_000, "repeat": 3})
-                per_step[label] = min(value, per_step.get(label, value))
-        print(f"the default system in process, models' steps replaced by nothing: the master's "
-              f"own cost per {load_default_step() * 1e3:g} ms step (CPU, best of {args.repeat})")
-        for label, value in per_step.items():
-            print(f"  {label:40s} {value:6.2f} us/step")
-        old, new = per_step[f"master {BASE_COMMIT}"], per_step["master now"]
-        print(f"  {'old/new':40s} {old / new:6.2f}x")
-        fmi_share(base, Path(tmp), args.system_stop_time, args.repeat)
-        fmu = build_fmu(fmu_source(WRAPPER), Path(tmp))
-        best = best_of({
-            "hand-written fmpy loop": lambda: hand_written(fmu, "T", TIME_CONSTANTS, steps),
-            "ccpp-cosim master": lambda: ours(fmu, args.stop_time, Path(tmp) / "out"),
-            "libcosimpy": lambda: libcosim(fmu, args.stop_time)}, args.repeat)
-        report(f"3 chained pythonfmu lags, {steps} steps of {STEP * 1e3:g} ms "
-               f"(best of {args.repeat})", best, "hand-written fmpy loop", steps, "lag3.y")
-        if "libcosimpy" not in best:
-            print("  libcosimpy               not installed (pip install libcosimpy)")
+        if not args.native_only:
+            in_process_and_lags(args, base, Path(tmp), script)
         if shutil.which("gcc") is None:
             print("native chain: gcc is not installed")
             return
-        native = native_fmu(Path(tmp))
-        n = args.native_steps
-        best = best_of({
-            "hand-written fmpy loop, nothing recorded": lambda: hand_written(
-                native, "gain", NATIVE_GAINS, n, record=False),
-            "ccpp-cosim master, recording every step": lambda: ours_native(
-                native, n, 1, Path(tmp) / "native-every"),
-            "  the same, one call at a time": without_stepper(lambda: ours_native(
-                native, n, 1, Path(tmp) / "native-every")),
-            f"  the same, master {BASE_COMMIT}": lambda: measure(base, script, "native", {
-                "fmu": str(native), "steps": n, "decimation": 1,
-                "out": str(Path(tmp) / "native-base")}),
-            "ccpp-cosim master, first and last rows": lambda: ours_native(
-                native, n, n, Path(tmp) / "native-ends")}, args.repeat)
-        report(f"3 chained native C FMUs, {n} steps (best of {args.repeat}; target: recording "
-               "every step <= 1.1x)", best, "hand-written fmpy loop, nothing recorded", n, "n3.y")
+        native_chain(args, base, Path(tmp), script)
+
+
+def in_process_and_lags(args: argparse.Namespace, base: Path, tmp: Path, script: Path) -> None:
+    """The in-process master's own cost, the FMI share, the chain of pythonfmu lags."""
+    per_step = {}
+    for _ in range(args.repeat):
+        for label, tree in ((f"master {BASE_COMMIT}", base), ("master now", ROOT)):
+            value = measure(tree, script, "in-process-master", {"steps": 20_000, "repeat": 3})
+            per_step[label] = min(value, per_step.get(label, value))
+    print(f"the default system in process, models' steps replaced by nothing: the master's "
+          f"own cost per {load_default_step() * 1e3:g} ms step (CPU, best of {args.repeat})")
+    for label, value in per_step.items():
+        print(f"  {label:40s} {value:6.2f} us/step")
+    old, new = per_step[f"master {BASE_COMMIT}"], per_step["master now"]
+    print(f"  {'old/new':40s} {old / new:6.2f}x")
+    fmi_share(base, tmp, args.system_stop_time, args.repeat)
+    steps = int(round(args.stop_time / STEP))
+    fmu = build_fmu(fmu_source(WRAPPER), tmp)
+    best = best_of({
+        "hand-written fmpy loop": lambda: hand_written(fmu, "T", TIME_CONSTANTS, steps),
+        "ccpp-cosim master": lambda: ours(fmu, args.stop_time, tmp / "out"),
+        "libcosimpy": lambda: libcosim(fmu, args.stop_time)}, args.repeat)
+    report(f"3 chained pythonfmu lags, {steps} steps of {STEP * 1e3:g} ms "
+           f"(best of {args.repeat})", best, "hand-written fmpy loop", steps, "lag3.y")
+    if "libcosimpy" not in best:
+        print("  libcosimpy               not installed (pip install libcosimpy)")
+
+
+def native_chain(args: argparse.Namespace, base: Path, tmp: Path, script: Path) -> None:
+    """The chain of native C FMUs: the master's own costs, recording's among them."""
+    native = native_fmu(tmp)
+    n = args.native_steps
+    recording_base = base_tree(tmp / "before", RECORDING_COMMIT)
+
+    def own_process(tree: Path, decimation: int, out: str, **environment: str):
+        return lambda: measure(tree, script, "native", {
+            "fmu": str(native), "steps": n, "decimation": decimation, "out": str(tmp / out)},
+            environment)
+
+    # Every master in a process of its own (bench/baseline.py), warmed up alike.
+    every = "ccpp-cosim master, recording every step"
+    ends = "ccpp-cosim master, first and last rows"
+    every_before = f"  the same, master {RECORDING_COMMIT} (rows from Python)"
+    ends_before = f"ccpp-cosim master {RECORDING_COMMIT}, first and last rows"
+    best = best_of({
+        "hand-written fmpy loop, nothing recorded": lambda: hand_written(
+            native, "gain", NATIVE_GAINS, n, record=False),
+        every: own_process(ROOT, 1, "native-every"),
+        "  the same, one call at a time": own_process(ROOT, 1, "native-single",
+                                                      CCPP_COSIM_STEPPER="0"),
+        every_before: own_process(recording_base, 1, "native-before"),
+        f"  the same, master {BASE_COMMIT}": own_process(base, 1, "native-base"),
+        ends: own_process(ROOT, n, "native-ends"),
+        ends_before: own_process(recording_base, n, "native-before-ends")}, args.repeat)
+    report(f"3 chained native C FMUs, {n} steps (best of {args.repeat}; target: recording "
+           "every step <= 1.1x)", best, "hand-written fmpy loop, nothing recorded", n, "n3.y")
+    now = best[every][1] / best[ends][1]
+    before = best[every_before][1] / best[ends_before][1]
+    print("  recording every step over the same master recording the first and last rows "
+          f"(CPU, target <= 1.10x): now {now:5.2f}x, master {RECORDING_COMMIT} {before:5.2f}x")
 
 
 if __name__ == "__main__":

@@ -76,7 +76,8 @@ class _Record(ctypes.Structure):
 
     _fields_ = [("times", ctypes.c_void_p), ("blocks", _pointers), ("buses", _pointers),
                 ("row_bytes", _three), ("n_blocks", ctypes.c_int64), ("row", ctypes.c_int64),
-                ("sync_at", ctypes.c_int64)]
+                ("sync_at", ctypes.c_int64), ("start", ctypes.c_double), ("h", ctypes.c_double),
+                ("step", ctypes.c_int64)]
 
 
 class _Batch(ctypes.Structure):
@@ -148,7 +149,7 @@ def load_stepper() -> Any:
             _log.warning("ccpp-cosim: no native stepper (%s): FMUs are stepped one call at a "
                          "time (same results, slower)", _REFUSED)
             return None
-        step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double]
+        step.argtypes = [ctypes.c_void_p, ctypes.c_double]
         step.restype = ctypes.c_int
         _STEP = step
     return _STEP
@@ -229,18 +230,21 @@ class NativeBatch:
             entry.convert_from, entry.convert_to = source.ctypes.data, target.ctypes.data
             entry.convert_scale, entry.convert_offset = scale.ctypes.data, offset.ctypes.data
 
-    def run(self, time: float, after: float, reached: float) -> SimulationTerminated | None:
-        """Exchange and step every member from ``time`` to ``after`` [s] (a recording batch
-        records the step at ``reached`` [s]); the first member's request to end the run, if one
-        asked (the others finish the step); a fault raised."""
-        status = self._step(self._pointer, time, reached)
-        return self._settle(status, time, after, reached) if status else None
+    def run(self, time: float, after: float) -> SimulationTerminated | None:
+        """Exchange and step every member from ``time`` to ``after`` [s]; the first member's
+        request to end the run, if one asked (the others finish the step); a fault raised."""
+        status = self._step(self._pointer, time)
+        return self._settle(status, time, after) if status else None
 
-    def record_into(self, writer: Any) -> None:
+    def record_into(self, writer: Any, start: float, h: float, k: int) -> None:
         """Record every step this batch completes in one call into ``writer``'s blocks (a
         :class:`~ccpp_cosim.master.results.ResultWriter` recording no String), after the rows
-        it holds; until :meth:`stop_recording`."""
+        it holds, until :meth:`stop_recording`: the next step is step ``k`` of a run from
+        ``start`` [s] in steps of ``h`` [s] (each row's time start + (k + 1) h, as the master
+        counts)."""
         self._writer = writer
+        record = self._batch.record
+        record.start, record.h, record.step = start, h, k
         self._point_at_block()
 
     def _point_at_block(self) -> None:
@@ -277,11 +281,10 @@ class NativeBatch:
             self._writer.filled(record.row, hand_off)
             self._writer = self._block = None
 
-    def _settle(self, status: int, time: float, after: float, reached: float
-                ) -> SimulationTerminated | None:
+    def _settle(self, status: int, time: float, after: float) -> SimulationTerminated | None:
         if status == SYNC:
             self._sync()
-            return self.run(time, after, reached)
+            return self.run(time, after)
         ended = None
         batch = self._batch
         while status:
@@ -297,5 +300,5 @@ class NativeBatch:
             outcome = component.step_outcome(time, self._steps[index], status)
             ended = ended or outcome
             batch.position = position + 1
-            status = self._step(self._pointer, time, reached)
+            status = self._step(self._pointer, time)
         return ended

@@ -325,8 +325,7 @@ class Simulation:
             component.read_outputs(self.buses, system.start_time)
         self._check_finite(system.start_time)
 
-    def _native_plan(self) -> list[Callable[[float, float, float], SimulationTerminated | None]
-                                   ] | None:
+    def _native_plan(self) -> list[Callable[[float, float], SimulationTerminated | None]] | None:
         """The common step (one rate, full length) as native batches of consecutive FMUs
         (:mod:`ccpp_cosim.master.native_step`) between Python steps of the other components,
         in stepping order; None where no FMU can be batched (or Jacobi mixes in others)."""
@@ -339,7 +338,7 @@ class Simulation:
         step = load_stepper()
         if step is None:
             return None
-        plan: list[Callable[[float, float, float], SimulationTerminated | None]] = []
+        plan: list[Callable[[float, float], SimulationTerminated | None]] = []
         members: list[tuple[FmuComponent, float, Any]] = []
 
         def batch_members() -> None:
@@ -362,12 +361,12 @@ class Simulation:
         return plan
 
     def _python_step(self, component: Component, dt: float, converts: bool
-                     ) -> Callable[[float, float, float], SimulationTerminated | None]:
+                     ) -> Callable[[float, float], SimulationTerminated | None]:
         write, do_step, read, buses = (component.write_inputs, component.do_step,
                                        component.read_outputs, self.buses)
         name = component.name if converts else None
 
-        def run(time: float, after: float, reached: float) -> SimulationTerminated | None:
+        def run(time: float, after: float) -> SimulationTerminated | None:
             if name is not None:
                 self._convert_inputs(name)
             write(buses, time)
@@ -389,8 +388,8 @@ class Simulation:
         if n_steps is None:
             n_steps = self._n_steps
         if self._common is not None and k + self._longest_rate < n_steps:
+            self._common(time, time + h)
             reached = self._t0 + (k + 1) * h
-            self._common(time, time + h, reached)
         else:
             reached = self._general_step(k, n_steps, time)
         if self._real.dot(self._zeros) != 0.0:  # NaN or inf somewhere (x · 0 is 0 for finite x)
@@ -402,14 +401,13 @@ class Simulation:
         while events and events[0].time <= time + 1e-9 * h:
             self._apply_event(events.pop(0), time)
 
-    def _run_plan(self, time: float, after: float, reached: float) -> None:
-        """The common step with FMUs batched natively (:meth:`_native_plan`), ending at
-        ``after`` [s] (``reached`` [s] as the run counts it, for a row the stepper records)."""
+    def _run_plan(self, time: float, after: float) -> None:
+        """The common step with FMUs batched natively (:meth:`_native_plan`)."""
         for run in self._plan:
-            if (ended := run(time, after, reached)) is not None:
+            if (ended := run(time, after)) is not None:
                 self._note_end(ended)
 
-    def _run_plain(self, time: float, after: float, reached: float) -> None:
+    def _run_plain(self, time: float, after: float) -> None:
         """The common Gauss–Seidel step: every component, full length, one call at a time."""
         buses = self.buses
         for write, do_step, read, dt, name in self._plain:
@@ -611,7 +609,7 @@ class Simulation:
         if (batch is None or self._plan is None or self.system.decimation != 1
                 or any(kind == "String" for kind, _ in self.recorded_columns)):
             return None
-        batch.record_into(writer)
+        batch.record_into(writer, self._t0, self._h, 0)
         return batch
 
     def _end_on_request(self, result: RunResult, reached: float, k: int,

@@ -62,6 +62,9 @@ typedef struct {
     int64_t n_blocks;
     int64_t row;                              /* the next row to fill */
     int64_t sync_at;                          /* return SYNC before filling this row */
+    double start;                             /* the run's start time [s] */
+    double h;                                 /* its communication step [s] */
+    int64_t step;                             /* the step now taken: from start + step h */
 } ccpp_record;
 
 enum { SYNC = -1 };
@@ -148,10 +151,12 @@ static int read_outputs(const ccpp_fmu *f, int64_t *failed_kind)
     return fmi2OK;
 }
 
-static void record_row(ccpp_record *record, double row_time)
+static void record_row(ccpp_record *record)
 {
     const int64_t row = record->row;
-    record->times[row] = row_time;
+    /* as the master counts time (t0 + k h, in doubles, not contracted into a fused multiply-add) */
+    record->times[row] = record->start + (double)(record->step + 1) * record->h;
+    record->step += 1;
     for (int64_t b = 0; b < record->n_blocks; ++b)
         memcpy(record->blocks[b] + row * record->row_bytes[b], record->buses[b],
                (size_t)record->row_bytes[b]);
@@ -162,9 +167,9 @@ static void record_row(ccpp_record *record, double row_time)
  * [s]: 0 when all are done (position back to 0), else the status of the operation that failed,
  * with ``position`` (FMU * 3 + phase for Gauss-Seidel, phase * n + FMU for Jacobi) and ``kind``
  * saying which; the caller may resume after it by calling again with position + 1. A batch that
- * records fills a row at ``row_time`` [s] after a step done in this one call, and returns SYNC
- * instead of starting a step when its row counter reached ``sync_at``. */
-int ccpp_step(ccpp_batch *batch, double time, double row_time)
+ * records fills a row after a step done in this one call, and returns SYNC instead of starting a
+ * step when its row counter reached ``sync_at``. */
+int ccpp_step(ccpp_batch *batch, double time)
 {
     const int64_t n = batch->n, jacobi = batch->jacobi;
     const int whole = batch->position == 0;
@@ -189,6 +194,6 @@ int ccpp_step(ccpp_batch *batch, double time, double row_time)
     }
     batch->position = 0;
     if (whole && record->times != NULL)
-        record_row(record, row_time);
+        record_row(record);
     return 0;
 }
