@@ -110,9 +110,27 @@ def string(name: str, causality: Causality, start: str, description: str,
     return Variable(name, causality, str(start), "1", description, "String", tunable)
 
 
+@dataclass(frozen=True)
+class FastInterface:
+    """A model's inputs and outputs as slots of its own arrays, for :meth:`Model.step_fast`.
+
+    ``inputs`` is the float64 array the step reads the inputs ``input_names`` from (Booleans
+    as 1.0/0.0, Integers as whole floats), ``input_names[k]`` in ``inputs[k]``; the model's
+    other inputs it reads from their attributes. ``outputs`` pairs each array the step leaves
+    outputs in (float64, int64 or bool, one dimension, contiguous) with the names of its
+    entries in order; the model's other outputs are attributes as after :meth:`Model.step`.
+    The arrays stay the same objects for the whole run.
+    """
+
+    inputs: Any
+    input_names: tuple[str, ...]
+    outputs: tuple[tuple[Any, tuple[str, ...]], ...]
+
+
 class Model:
     """Base class of all ccpp-cosim models. Subclasses declare ``variables`` and implement
-    :meth:`initialize` and :meth:`step`."""
+    :meth:`initialize` and :meth:`step`; optionally :meth:`fast_interface` and
+    :meth:`step_fast` (the in-process master's path without the attributes)."""
 
     variables: ClassVar[tuple[Variable, ...]] = ()
     #: Communication step and stop time a demo run of this model uses (s).
@@ -157,6 +175,31 @@ class Model:
     def step(self, t: float, dt: float) -> None:
         """Advance from ``t`` to ``t + dt`` (s) with the inputs held, then update the outputs."""
         raise NotImplementedError
+
+    def fast_interface(self) -> FastInterface | None:
+        """After :meth:`initialize`: where :meth:`step_fast` takes its inputs and leaves its
+        outputs, or None for a model that has only :meth:`step`."""
+        return None
+
+    def step_fast(self, t: float, dt: float) -> None:
+        """As :meth:`step` [s], but the inputs of :meth:`fast_interface` are read from its
+        array and its outputs left in its arrays only (their attributes are set by
+        :meth:`publish_fast`); the same physics, the same errors."""
+        raise NotImplementedError
+
+    def publish_fast(self, outputs: bool = True) -> None:
+        """The inputs (and ``outputs``) held in the arrays of :meth:`fast_interface` as
+        attributes (as :meth:`step` leaves them), typed as the variables are."""
+        fast = self.fast_interface()
+        if fast is None:
+            return
+        values = dict(zip(fast.input_names, fast.inputs.tolist()))
+        for array, names in fast.outputs if outputs else ():
+            values.update(zip(names, array.tolist()))
+        for name, value in values.items():
+            kind = self.variable(name).type
+            setattr(self, name, bool(value) if kind == "Boolean" else
+                    int(value) if kind == "Integer" else value)
 
     # Checks shared by the models' initialize() and step().
 

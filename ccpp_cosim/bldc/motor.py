@@ -29,8 +29,8 @@ from ccpp_cosim.bldc.first_order import first_order_outputs
 from ccpp_cosim.bldc.parameters import DEFAULTS, V_REF_MAX, V_REF_MIN, AmplifierMode, SimulationMode
 from ccpp_cosim.bldc.step import RAD_S_TO_RPM
 from ccpp_cosim.bldc.switching import switching_outputs
-from ccpp_cosim.model import (Model, ModelError, Variable, boolean, integer, real, values_getter,
-                              values_setter)
+from ccpp_cosim.model import (FastInterface, Model, ModelError, Variable, boolean, integer, real,
+                              values_getter, values_setter)
 
 __all__ = ["BldcMotor", "RAD_S_TO_RPM"]
 
@@ -122,19 +122,28 @@ class BldcMotor(Model):
 
     def step(self, t: float, dt: float) -> None:
         self._load_inputs()
+        self.step_fast(t, dt)
+        self._store_outputs()
+
+    def fast_interface(self) -> FastInterface:
+        return FastInterface(self._u, _INPUT_NAMES, ((self._reals, kernel_step.REAL_OUTPUTS),
+                                                     (self._integers,
+                                                      kernel_step.INTEGER_OUTPUTS)))
+
+    def step_fast(self, t: float, dt: float) -> None:
         done = kernel_step.bldc_step(self._mode, self._x, self._p, self._u, t, dt,
                                      self.dt_average, self._y, self._reals, self._integers)
         if done == kernel_step.BAD_INPUT:
             if not (math.isfinite(dt) and dt > 0.0):
                 raise ModelError(f"dt = {dt!r} s must be positive and finite")
+            self.publish_fast(outputs=False)
             self._check_inputs()
         elif done == kernel_step.RUNAWAY:
             raise ModelError(
                 f"the switching model's internal steps vanish at shaft speed "
-                f"{self._x[ix.X_OMEGA]:.4g} rad/s (load torque {self.T_load:.4g} N.m): the motor "
-                f"is running away, as in an unstable co-simulation (a communication step too "
-                f"long for the load's coupling to the shaft?)")
-        self._store_outputs()
+                f"{self._x[ix.X_OMEGA]:.4g} rad/s (load torque {self._u[ix.U_TLOAD]:.4g} N.m): "
+                f"the motor is running away, as in an unstable co-simulation (a communication "
+                f"step too long for the load's coupling to the shaft?)")
 
     # energy bookkeeping (J), for balances over a run
 
@@ -218,5 +227,6 @@ class BldcMotor(Model):
 
 #: The inputs in the order of the input array u (layout U_*); enable and direction as 1.0/0.0
 #: and ±1.0 once stored in it.
-_inputs = values_getter(("v_ref", "enable", "direction", "T_load"))
+_INPUT_NAMES = ("v_ref", "enable", "direction", "T_load")
+_inputs = values_getter(_INPUT_NAMES)
 _store_outputs = values_setter(kernel_step.OUTPUT_NAMES)

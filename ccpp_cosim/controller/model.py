@@ -36,6 +36,7 @@ and rpm setpoint (in automatic modes); off, the allocation outputs hold their la
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import ClassVar
 
 from ccpp_cosim.controller import samples
@@ -43,8 +44,8 @@ from ccpp_cosim.controller.pid import AntiWindup, PidGains, PidSettings
 from ccpp_cosim.controller.pitch_loop import (PitchLoop, PitchSettings, check_manual,
                                               target_displacements)
 from ccpp_cosim.controller.speed_loop import SpeedLoop, check_knob
-from ccpp_cosim.model import (Model, ModelError, Variable, boolean, integer, real, values_getter,
-                              values_setter)
+from ccpp_cosim.model import (FastInterface, Model, ModelError, Variable, boolean, integer, real,
+                              values_getter, values_setter)
 
 #: Default speed gains: Ziegler–Nichols PI from a relay experiment on the project's motor model
 #: (ccpp_cosim.bldc.BldcMotor, average-value mode, torque-mode amplifier 2.5 A/V) under the
@@ -210,6 +211,12 @@ class CcppController(Model):
         for j, target in enumerate(targets, start=1):
             setattr(self, f"L_target_{j}", float(target))
         self.pitch_in_position = False
+        # The output arrays hold the outputs from now on (the samples only write them).
+        values = _output_values(self)
+        n_reals, n_integers = len(self._reals), len(self._integers)
+        self._reals[:] = values[:n_reals]
+        self._integers[:] = values[n_reals:n_reals + n_integers]
+        self._booleans[:] = values[n_reals + n_integers:]
         if self.allocation_on:
             self._allocate(start_time)
 
@@ -252,42 +259,59 @@ class CcppController(Model):
             self.speed_loop.pid.retune(self._speed_settings())
             self._speed_tuning = tuning
 
-    def _check_sample_inputs(self, settings: tuple[float, float, float]) -> None:
-        """ModelError for a knob, setting or manual pitch command a sample cannot take; the
-        pitch loop's targets for ``settings`` [deg]."""
-        if not self.speed_reset:
-            check_knob(self.speed_knob_V)
+    def _check_sample_inputs(self, inputs: list[float], settings: Sequence[float]) -> None:
+        """ModelError for a knob, setting or manual pitch command a sample cannot take (the
+        ``inputs`` as in the workspace); the pitch loop's targets for ``settings`` [deg]."""
+        if not inputs[samples.U_RESET]:
+            check_knob(inputs[samples.U_KNOB])
         self.pitch_loop.set_targets(settings)
-        if self.pitch_manual:
-            check_manual(_manual_rates(self), _manual_directions(self))
+        if inputs[samples.U_PITCH_MANUAL]:
+            check_manual(inputs[samples.U_MANUAL_RATES:samples.U_MANUAL_RATES + 3],
+                         [int(d) for d in inputs[samples.U_MANUAL_DIRECTIONS:
+                                                 samples.U_MANUAL_DIRECTIONS + 3]])
 
-    def _run(self, t: float, dt: float, limit: int) -> None:
-        if samples.run_samples(t, dt, limit, self._work, self._integers, self._booleans):
+    def _run(self, t: float, dt: float, limit: int) -> int:
+        return samples.run_samples(t, dt, limit, self._work, self._integers, self._booleans)
+
+    def step(self, t: float, dt: float) -> None:
+        self._u[:] = _inputs(self)
+        if self.step_fast(t, dt):
             _store_outputs(self, self._reals.tolist() + self._integers.tolist()
                            + self._booleans.tolist())
 
-    def step(self, t: float, dt: float) -> None:
-        inputs = _inputs(self)
+    def fast_interface(self) -> FastInterface:
+        return FastInterface(self._u, samples.INPUT_NAMES,
+                             ((self._reals, samples.REAL_OUTPUTS),
+                              (self._integers, samples.INTEGER_OUTPUTS),
+                              (self._booleans, samples.BOOLEAN_OUTPUTS)))
+
+    def step_fast(self, t: float, dt: float) -> int:
+        """As :meth:`Model.step_fast`; the number of samples run (0: the outputs held)."""
+        inputs = self._u.tolist()
         if not all(map(math.isfinite, inputs)):
+            self.publish_fast(outputs=False)
             self.require_finite_inputs()
         self._retune_if_changed()
-        self._u[:] = inputs
         if not self.allocation_on:
-            self._check_sample_inputs(inputs[samples.U_SETTINGS:samples.U_SETTINGS + 3])
-            self._run(t, dt, _ALL_SAMPLES)
-            return
-        # The allocation may change the setpoint and settings at any sample: one at a time.
+            self._check_sample_inputs(inputs, inputs[samples.U_SETTINGS:samples.U_SETTINGS + 3])
+            return self._run(t, dt, _ALL_SAMPLES)
+        # The allocation may change the setpoint and settings at any sample: one at a time
+        # (on the inputs as attributes, the setpoint input restored after).
+        self.publish_fast(outputs=False)
+        ran = 0
         while not math.isnan(t_k := samples.pending_sample(t, dt, self._clock)):
             self._allocate(t_k)
             self._u[samples.U_SETPOINT] = self.speed_alloc_rpm
-            self._check_sample_inputs(_allocated_settings(self))
-            self._run(t, dt, 1)
+            self._check_sample_inputs(inputs, _allocated_settings(self))
+            ran += self._run(t, dt, 1)
+        self._u[samples.U_SETPOINT] = inputs[samples.U_SETPOINT]
+        return ran
 
 
 _ALL_SAMPLES = 2 ** 62
 _speed_tunables = values_getter(CcppController._SPEED_TUNABLES)
 _inputs = values_getter(samples.INPUT_NAMES)
 _store_outputs = values_setter(samples.OUTPUT_NAMES)
+_output_values = values_getter(samples.OUTPUT_NAMES)
 _allocated_settings = values_getter(("collective_alloc", "cyclic1_alloc", "cyclic2_alloc"))
-_manual_rates = values_getter(tuple(f"manual_pulse_rate_{j}" for j in (1, 2, 3)))
-_manual_directions = values_getter(tuple(f"manual_direction_{j}" for j in (1, 2, 3)))
+

@@ -39,12 +39,13 @@ from ccpp_cosim.linkage.blades import N_BLADES
 from ccpp_cosim.linkage.feedback import DAQ_BITS, DAQ_RANGE_V, NEUTRAL_IN, PotentiometerDaq
 from ccpp_cosim.linkage.settings import (clamp_settings, range_excess_deg,
                                          settings_from_normalised)
-from ccpp_cosim.model import (Model, ModelError, boolean, integer, real, values_getter,
-                              values_setter)
+from ccpp_cosim.model import (FastInterface, Model, ModelError, boolean, integer, real,
+                              values_getter, values_setter)
 
 ACTUATORS = (1, 2, 3)
 BLADES = tuple(range(1, N_BLADES + 1))
-_MANUAL_INPUTS = tuple((j, f"pulse_rate_{j}", f"direction_{j}") for j in ACTUATORS)
+#: Where the commanded settings start among the inputs (stepping.INPUT_NAMES).
+_U_SETTINGS = stepping.INPUT_NAMES.index("collective_cmd")
 
 
 def _variables() -> tuple:
@@ -174,18 +175,21 @@ class SwashPlateLinkage(Model):
 
     # ------------------------------------------------------------------ stepping
 
-    def _check_inputs(self) -> None:
-        self.require_finite_inputs()
-        for j, rate_name, direction_name in _MANUAL_INPUTS:
-            rate = getattr(self, rate_name)
+    def _check_inputs(self, inputs: list[float]) -> None:
+        """ModelError for an input a step cannot take (``inputs`` as in the workspace)."""
+        if not all(map(math.isfinite, inputs)):
+            self.publish_fast(outputs=False)
+            self.require_finite_inputs()
+        for j in ACTUATORS:
+            rate = inputs[stepping.U_RATES + j - 1]
             if rate < 0.0:
                 raise ModelError(f"pulse_rate_{j} = {rate!r} pulse/s must be non-negative")
-            direction = getattr(self, direction_name)
+            direction = inputs[stepping.U_DIRECTIONS + j - 1]
             if direction not in (-1, 0, 1):
-                raise ModelError(f"direction_{j} = {direction!r} must be -1, 0 or +1")
+                raise ModelError(f"direction_{j} = {int(direction)!r} must be -1, 0 or +1")
 
-    def _auto_targets(self) -> None:
-        cmd = (self.collective_cmd, self.cyclic1_cmd, self.cyclic2_cmd)
+    def _auto_targets(self, cmd: tuple[float, float, float]) -> None:
+        """New targets [pulse] for the commanded settings ``cmd`` [deg] (when they changed)."""
         if cmd == self._cmd_key:
             return
         self._cmd_key = cmd
@@ -201,31 +205,44 @@ class SwashPlateLinkage(Model):
             self._work[stepping.W_NOISE:stepping.W_NOISE + 3] = self._daq.noise(3)
 
     def step(self, t: float, dt: float) -> None:
-        self.warnings = []
-        inputs = _inputs(self)
-        if not all(map(math.isfinite, inputs)):
-            self.require_finite_inputs()
-        if self._noisy or not self.manual:
-            self._check_inputs()        # before the noise is drawn or new targets are set
-        self._u[:] = inputs
-        if not self.manual:
-            self._auto_targets()
-        self._draw_noise()
-        flags = stepping.linkage_step(dt, self._work, self._integers, self._booleans)
-        if flags & ~stepping.MOVED:
-            self._sort_out(flags)
-        if flags & stepping.MOVED:
+        self._u[:] = _inputs(self)
+        if self.step_fast(t, dt) & stepping.MOVED:
             self._store_outputs()
         else:
             _store_steady(self, self._blades.tolist() + self._steady_flags.tolist())
 
-    def _sort_out(self, flags: int) -> None:
-        """Messages for a step's flags; the stall of a move the linkage cannot take."""
+    def fast_interface(self) -> FastInterface:
+        return FastInterface(self._u, stepping.INPUT_NAMES,
+                             ((self._reals[:len(stepping.REAL_OUTPUTS)], stepping.REAL_OUTPUTS),
+                              (self._integers, stepping.INTEGER_OUTPUTS),
+                              (self._booleans, stepping.BOOLEAN_OUTPUTS)))
+
+    def step_fast(self, t: float, dt: float) -> int:
+        """As :meth:`Model.step_fast`; the step's flags (:mod:`.stepping`)."""
+        self.warnings = []
+        inputs = self._u.tolist()
+        if not all(map(math.isfinite, inputs)):
+            self.publish_fast(outputs=False)
+            self.require_finite_inputs()
+        manual = inputs[stepping.U_MANUAL]
+        if self._noisy or not manual:
+            self._check_inputs(inputs)  # before the noise is drawn or new targets are set
+        if not manual:
+            self._auto_targets(tuple(inputs[_U_SETTINGS:_U_SETTINGS + 3]))
+        self._draw_noise()
+        flags = stepping.linkage_step(dt, self._work, self._integers, self._booleans)
+        if flags & ~stepping.MOVED:
+            self._sort_out(flags, inputs)
+        return flags
+
+    def _sort_out(self, flags: int, inputs: list[float]) -> None:
+        """Messages for a step's flags (``inputs`` as in the workspace); the stall of a move the
+        linkage cannot take."""
         if flags & stepping.BAD_INPUT:
-            self._check_inputs()
+            self._check_inputs(inputs)
         for j in ACTUATORS:
             if flags & (1 << (j - 1)):
-                self.warnings.append(f"pulse_rate_{j} = {getattr(self, f'pulse_rate_{j}')!r} "
+                self.warnings.append(f"pulse_rate_{j} = {inputs[stepping.U_RATES + j - 1]!r} "
                                      f"pulse/s saturated at max_pulse_rate = "
                                      f"{self.max_pulse_rate!r} pulse/s")
         if flags & stepping.STALLED:

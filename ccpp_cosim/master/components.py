@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ccpp_cosim.master.errors import SimulationError, SimulationTerminated
-from ccpp_cosim.model import Model, ModelError, values_getter
+from ccpp_cosim.model import FastInterface, Model, ModelError, values_getter
 from ccpp_cosim.units import BaseUnit
 
 BUS_TYPES = ("Real", "Integer", "Boolean", "String")
@@ -136,24 +136,66 @@ def _as_slice(slots: np.ndarray) -> slice | np.ndarray:
 _CTYPES = {np.dtype(np.float64): ctypes.c_double, np.dtype(np.int32): ctypes.c_int32}
 
 
-def _input_writer(buses: dict[str, np.ndarray], binding: Binding) -> Callable[[dict], None]:
-    """A function copying a component's inputs from the buses into a model's ``__dict__``:
-    straight-line code, one line per input (``d['omega'] = Real[3]``), made once per run.
+def _bus_views(buses: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The numeric buses as ctypes views (their items come out as Python floats and ints, as
+    ``tolist()`` gives them, without an array made per step), the String bus as it is."""
+    return {kind: (_CTYPES[bus.dtype] * len(bus)).from_buffer(bus) if bus.dtype in _CTYPES
+            else bus for kind, bus in buses.items() if len(bus)}
 
-    The numeric buses are read through ctypes views, whose items come out as Python floats and
-    ints (as ``tolist()`` gives them, without an array made per step); Booleans become bool."""
-    views = {kind: (_CTYPES[bus.dtype] * len(bus)).from_buffer(bus) if bus.dtype in _CTYPES
-             else bus for kind, bus in buses.items() if len(bus)}
+
+def _input_lines(binding: Binding, held: dict[str, int]) -> list[str]:
+    """Lines of a ``write(d)`` copying the bound inputs from the bus views: into ``u[k]`` for
+    an input held in slot k of a model's input array, into the model's ``__dict__`` ``d``
+    otherwise (Booleans as bool there, as 1.0/0.0 in the array)."""
     lines = ["def write(d):"]
     for kind in BUS_TYPES:
         for var, slot in zip(binding.input_vars[kind], binding.input_slots[kind].tolist()):
             value = f"{kind}[{int(slot)}]"
-            lines.append(f"    d[{var.name!r}] = " + (f"bool({value})" if kind == "Boolean"
-                                                       else value))
-    lines.append("    return None")
-    namespace: dict[str, Any] = dict(views)
-    exec("\n".join(lines), namespace)  # noqa: S102 - the code is made here from names and ints
+            if var.name in held and kind != "String":
+                lines.append(f"    u[{held[var.name]}] = "
+                             + (f"{value} != 0" if kind == "Boolean" else value))
+            else:
+                lines.append(f"    d[{var.name!r}] = " + (f"bool({value})" if kind == "Boolean"
+                                                           else value))
+    return lines + ["    return None"]
+
+
+def _input_writer(buses: dict[str, np.ndarray], binding: Binding) -> Callable[[dict], None]:
+    """A function copying a component's inputs from the buses into a model's ``__dict__``:
+    straight-line code, one line per input (``d['omega'] = Real[3]``), made once per run."""
+    namespace: dict[str, Any] = _bus_views(buses)
+    exec("\n".join(_input_lines(binding, {})), namespace)  # noqa: S102 - names and ints
     return namespace["write"]
+
+
+_ARRAY_CTYPES = {**_CTYPES, np.dtype(np.int64): ctypes.c_int64, np.dtype(np.bool_): ctypes.c_bool}
+
+
+def _array_view(array: np.ndarray) -> Any:
+    """A ctypes view of a model's one-dimensional array (its items come out as Python numbers)."""
+    return (_ARRAY_CTYPES[array.dtype] * len(array)).from_buffer(array)
+
+
+def _fast_exchange(buses: dict[str, np.ndarray], binding: Binding, fast: FastInterface
+                   ) -> tuple[Callable[[dict], None], Callable[[dict], None]]:
+    """For a model's :class:`FastInterface`: a function copying the bound inputs from the
+    buses (into the model's input array where it holds them, its ``__dict__`` otherwise) and
+    one copying the bound outputs to the buses (from the model's arrays where it leaves them
+    there): straight-line code made once per run, as :func:`_input_writer`'s."""
+    namespace: dict[str, Any] = {**_bus_views(buses), "u": _array_view(fast.inputs)}
+    held_outputs = {}
+    for a, (array, names) in enumerate(fast.outputs):
+        namespace[f"o{a}"] = _array_view(array)
+        held_outputs.update({name: f"o{a}[{j}]" for j, name in enumerate(names)})
+    read = ["def read(d):"]
+    for kind in BUS_TYPES:
+        for var, slot in zip(binding.output_vars[kind], binding.output_slots[kind].tolist()):
+            read.append(f"    {kind}[{int(slot)}] = "
+                        + held_outputs.get(var.name, f"d[{var.name!r}]"))
+    held_inputs = {name: k for k, name in enumerate(fast.input_names)}
+    exec("\n".join(_input_lines(binding, held_inputs)), namespace)  # noqa: S102 - names, ints
+    exec("\n".join(read + ["    return None"]), namespace)  # noqa: S102 - names and ints
+    return namespace["write"], namespace["read"]
 
 
 def _real_view(bus: np.ndarray, slots: np.ndarray) -> Any:
@@ -179,6 +221,7 @@ class ModelComponent(Component):
                                                          else None), v.start)
             for k, v in enumerate(model_class.variables)}
         self._start_time = 0.0
+        self._fast: FastInterface | None = None
 
     def _fail(self, time: float, error: Exception, during: str) -> SimulationError:
         message = f"{during}: {error}" if not isinstance(error, ModelError) else str(error)
@@ -186,12 +229,6 @@ class ModelComponent(Component):
 
     def setup(self, start_time: float, stop_time: float) -> None:
         self._start_time = start_time
-
-    def set_values(self, values: dict[str, Any]) -> None:
-        try:
-            self.model.set_values(values)
-        except ModelError as error:
-            raise SimulationError(self.name, self._start_time, str(error)) from None
 
     def enter_initialization(self) -> None:
         pass
@@ -201,6 +238,7 @@ class ModelComponent(Component):
             self.model.initialize(time)
         except Exception as error:
             raise self._fail(time, error, "initialisation failed") from error
+        self._use_fast_interface()
 
     def bind(self, binding: Binding, buses: dict[str, np.ndarray]) -> None:
         super().bind(binding, buses)
@@ -210,11 +248,44 @@ class ModelComponent(Component):
         # outputs of one type sit in consecutive slots: Real ones go in through a ctypes view
         # of those slots (half the cost of numpy's conversion of a tuple), others as one
         # numpy slice (numpy's conversion to int32, as before).
+        self._buses = buses
         self._write = _input_writer(buses, binding)
         self._outputs = [(buses[kind], _as_slice(binding.output_slots[kind]),
                           _real_view(buses[kind], binding.output_slots[kind]),
                           values_getter(v.name for v in binding.output_vars[kind]))
                          for kind in BUS_TYPES if binding.output_vars[kind]]
+        self._read = self._read_attributes
+        self._step = self.model.step
+
+    def _use_fast_interface(self) -> None:
+        """Step through the model's :meth:`Model.step_fast` where it has one (and its step was
+        not replaced on the instance, as a test recording the inputs does): inputs copied into
+        its arrays and outputs out of them, its attributes set at the end of the run."""
+        model = self.model
+        fast = model.fast_interface() if "step" not in vars(model) else None
+        if fast is None or not hasattr(self, "binding"):
+            return
+        self._fast = fast
+        self._write, self._read_held = _fast_exchange(self._buses, self.binding, fast)
+        self._read = self._read_fast
+        self._step = model.step_fast
+        self._unbound_held = [(k, name) for k, name in enumerate(fast.input_names)
+                              if name not in {v.name for vs in self.binding.input_vars.values()
+                                              for v in vs}]
+        self._hold_unbound_inputs()
+
+    def _hold_unbound_inputs(self) -> None:
+        """The model's inputs no bus feeds (start and event values) into its input array."""
+        if self._fast is not None:
+            for k, name in self._unbound_held:
+                self._fast.inputs[k] = float(getattr(self.model, name))
+
+    def set_values(self, values: dict[str, Any]) -> None:
+        try:
+            self.model.set_values(values)
+        except ModelError as error:
+            raise SimulationError(self.name, self._start_time, str(error)) from None
+        self._hold_unbound_inputs()
 
     def write_inputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         """Inputs from the buses bound (the same arrays as ``buses``)."""
@@ -222,6 +293,9 @@ class ModelComponent(Component):
 
     def read_outputs(self, buses: dict[str, np.ndarray], time: float) -> None:
         """Outputs into the buses bound (the same arrays as ``buses``)."""
+        self._read()
+
+    def _read_attributes(self) -> None:
         model = self.model
         for bus, where, view, getter in self._outputs:
             if view is None:
@@ -232,13 +306,22 @@ class ModelComponent(Component):
             except TypeError:  # not a number (None, a str): numpy's conversion, as before
                 bus[where] = getter(model)
 
+    def _read_fast(self) -> None:
+        try:
+            self._read_held(self.model.__dict__)
+        except TypeError:  # an attribute output not a number: numpy's conversion, as before
+            self.model.publish_fast()
+            self._read_attributes()
+
     def do_step(self, time: float, step: float) -> None:
         try:
-            self.model.step(time, step)
+            self._step(time, step)
         except Exception as error:
             raise self._fail(time, error, f"step failed ({type(error).__name__})") from error
 
     def close(self) -> None:
+        if self._fast is not None:
+            self.model.publish_fast()
         close = getattr(self.model, "close", None)
         if callable(close):
             close()

@@ -45,7 +45,10 @@ from __future__ import annotations
 
 import math
 
-from ccpp_cosim.model import Model, ModelError, boolean, integer, real, values_getter
+import numpy as np
+
+from ccpp_cosim.model import (FastInterface, Model, ModelError, boolean, integer, real,
+                              values_getter)
 from ccpp_cosim.propeller import loads as propeller_loads
 from ccpp_cosim.propeller import step_kernel
 from ccpp_cosim.propeller.airfoil import (neuralfoil_naca0009, symmetric_naca0009,
@@ -181,6 +184,7 @@ class Propeller(Model):
                                                                    rotor.n_blades)
         # blade_azimuths(n_blades, shaft_angle) is shaft_angle + these offsets [rad].
         offsets = propeller_loads.blade_azimuths(rotor.n_blades, 0.0)
+        self._u = np.zeros(len(INPUT_NAMES))
         self._arrays = (rotor.kernel_constants, rotor.station_table, rotor.azimuth_grid,
                         rotor.airfoil_params, rotor.rake_factors, offsets, state, stations,
                         blades, self._out)
@@ -189,16 +193,29 @@ class Propeller(Model):
     def step(self, t: float, dt: float) -> None:
         self._advance(dt, False)
 
+    def fast_interface(self) -> FastInterface:
+        return FastInterface(self._u, INPUT_NAMES, ((self._out, step_kernel.OUTPUT_NAMES),))
+
+    def step_fast(self, t: float, dt: float) -> None:
+        self._kernel_step(dt, False)
+
     def _advance(self, dt: float, initial: bool) -> None:
-        """The compiled step (:mod:`step_kernel`), then its outputs as attributes."""
-        status = step_kernel.propeller_step(*_INPUTS(self), dt, initial, self._inflow_model,
+        """The compiled step (:mod:`step_kernel`) on the inputs, then its outputs as
+        attributes."""
+        self._u[:] = _INPUTS(self)
+        self._kernel_step(dt, initial)
+        self.__dict__.update(zip(step_kernel.OUTPUT_NAMES, self._out.tolist()))
+
+    def _kernel_step(self, dt: float, initial: bool) -> None:
+        """The compiled step on the inputs in ``self._u``, its outputs left in ``self._out``."""
+        status = step_kernel.propeller_step(*self._u.tolist(), dt, initial, self._inflow_model,
                                             self._pitch_input, self.resolve_tolerance,
                                             *self._arrays)
         if status == step_kernel.NON_FINITE_INPUT:
+            self.publish_fast(outputs=False)
             self.require_finite_inputs()
         if status == step_kernel.NON_FINITE_SETTINGS:
             settings = self._out[step_kernel.OUT_SETTINGS:].tolist()
             name, value = next((n, v) for n, v in zip(SETTING_NAMES, settings)
                                if not math.isfinite(v))
             raise ModelError(f"{name} = {value!r} rad is not finite (from the blade pitches)")
-        self.__dict__.update(zip(step_kernel.OUTPUT_NAMES, self._out.tolist()))
