@@ -274,7 +274,9 @@ def run_package(name: str, package: Package, args: argparse.Namespace, out: Path
     session = out / f"{name}.sqlite"
     meta_path = out / f"{name}.json"
     command = test_command(package, root)
-    env = dict(os.environ, TMPDIR=str(out / "tmp"), **package.env)
+    # Bounds-checked kernels: numba indexes without checks, so a mutant that shifts a workspace
+    # slice (an empty or misplaced view) would read the neighbouring memory and survive.
+    env = dict(os.environ, TMPDIR=str(out / "tmp"), NUMBA_BOUNDSCHECK="1", **package.env)
     if args.survivors or args.resume:
         if not session.exists() or not meta_path.exists():
             raise MutationRunError(f"no earlier session of {name} in {out}")

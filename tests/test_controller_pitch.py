@@ -96,6 +96,28 @@ def test_manual_mode_passes_pulse_commands_through():
     assert not command.in_position
 
 
+@pytest.mark.parametrize("manual", [False, True])
+def test_each_actuator_reports_its_own_position_and_error(manual):
+    # Eq. 15-17 by hand: x = 0.2359 in/V * V - 0.2359 in/V * 5 V, each actuator on its own pot,
+    # the error its own target less its own position (three different values each, so a
+    # command that mixes up the actuators' slots cannot pass).
+    settings = (10.0, 4.0, -3.0)
+    volts = (4.1, 5.3, 6.2)
+    loop = PitchLoop(PitchSettings())
+    command = loop.sample(settings, list(volts), manual=manual, manual_rates=(50.0, 60.0, 70.0),
+                          manual_directions=(1, -1, 1))
+    positions = [0.2359 * v - 0.2359 * 5.0 for v in volts]
+    targets = kinematics.inverse(*settings)
+    np.testing.assert_allclose(command.positions, positions, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(command.targets, targets, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(command.errors, [t - x for t, x in zip(targets, positions)],
+                               rtol=0, atol=1e-12)
+    if manual:
+        assert command.rates == (50.0, 60.0, 70.0) and command.directions == (1, -1, 1)
+    else:
+        assert command.directions == tuple(1 if t > x else -1 for t, x in zip(targets, positions))
+
+
 @pytest.mark.parametrize("kwargs, name", [
     (dict(settings_deg=(30.0, 0.0, 0.0), pot_voltages=[5.0] * 3), "collective_cmd"),
     (dict(settings_deg=(0.0, 0.0, -21.0), pot_voltages=[5.0] * 3), "cyclic2_cmd"),
