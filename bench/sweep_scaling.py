@@ -65,8 +65,21 @@ def timed(function: Callable[[], float]) -> tuple[float, float]:
     return wall, cpu_seconds() - before
 
 
-def make_spec(runs: int, steps: int, mode: str) -> SweepSpec:
-    system = load_system(systems.resolve("lag-chain"))
+def make_spec(runs: int, steps: int, mode: str, system_name: str = "lag-chain") -> SweepSpec:
+    """The lag chain at 1/steps s over 1 s, the gain of its last lag swept; or the default
+    system (``ccpp``) over ``steps`` of its own 2 ms steps, its speed loop's kp swept over ±20 %."""
+    system = load_system(systems.resolve(system_name))
+    if system_name == "ccpp":
+        system = system.with_changes(stop_time=steps * system.step)
+        from ccpp_cosim.controller.model import DEFAULT_SPEED_GAINS
+
+        gains = [DEFAULT_SPEED_GAINS.kp * (0.8 + 0.4 * k / max(runs - 1, 1)) for k in range(runs)]
+        return parse_sweep({"sweep": {"name": "scaling", "mode": mode},
+                            "parameters": {"controller.speed_kp": gains},
+                            "figures": {"rpm_end": {"signal": "bldc.speed_rpm", "kind": "final"},
+                                        "thrust": {"signal": "propeller.thrust",
+                                                   "kind": "mean"}}},
+                           system=system)
     system = system.with_changes(step=1.0 / steps, stop_time=1.0)
     gains = [0.5 + k * 0.25 for k in range(runs)]
     return parse_sweep({"sweep": {"name": "scaling", "mode": mode},
@@ -128,11 +141,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=16)
     parser.add_argument("--steps", type=int, default=10000, help="steps per run")
+    parser.add_argument("--system", choices=("lag-chain", "ccpp"), default="lag-chain",
+                        help="the lag chain, or the default system (its own 2 ms step; e.g. "
+                             "--system ccpp --steps 500 for 1 s a run)")
     parser.add_argument("--mode", choices=("in-process", "fmu"), default="in-process")
     parser.add_argument("--repeat", type=int, default=3, help="best of this many sweeps")
     args = parser.parse_args()
 
-    spec = make_spec(args.runs, args.steps, args.mode)
+    spec = make_spec(args.runs, args.steps, args.mode, args.system)
     load_before = os.getloadavg()[0]
     check_sweep(spec)  # builds the FMUs once (fmu mode), outside every clock
     work = Path(tempfile.mkdtemp(prefix="sweep_scaling_"))
@@ -174,7 +190,7 @@ def main() -> None:
 
     n = args.runs
     load_after = os.getloadavg()[0]
-    print(f"sweep: {n} runs of lag-chain, {args.steps} steps each, {args.mode}; "
+    print(f"sweep: {n} runs of {args.system}, {args.steps} steps each, {args.mode}; "
           f"best of {args.repeat}")
     print(f"{'':22s}{'wall [s]':>10s}{'runs/s':>10s}{'CPU [s]':>10s}{'CPU/run [ms]':>14s}")
     for label, key, wall in (("serial, one process", "serial", serial_time),

@@ -45,8 +45,9 @@ def run_session(rig: SimavrRig, baud: int) -> list[float]:
     """A session on the board: handshake, arm, STEPS commands, safe; the commands' reply times
     [µs of simulated time]."""
     with Link(rig.device, baud) as link:
-        reply = hello(link)
+        reply = hello(link)  # repeated until the sketch listens: its unanswered ones time out
         assert reply is not None and reply.type == MsgType.IDENTITY, reply
+        before = (link.counters.corrupt, link.counters.timeouts)
         identity = Identity.unpack(reply.payload)
         assert (identity.rig_id, identity.version, identity.capabilities) == ("ccpp-rig", 1, 0)
         assert Status.unpack(exchange(link, MsgType.ARM, b"", MsgType.STATUS).payload).state \
@@ -59,7 +60,7 @@ def run_session(rig: SimavrRig, baud: int) -> list[float]:
         times = rig.take_replies(STEPS)
         status = Status.unpack(exchange(link, MsgType.SAFE, b"", MsgType.STATUS).payload)
         assert status.state == RigState.IDLE
-        assert link.counters.corrupt == link.counters.timeouts == 0
+        assert (link.counters.corrupt, link.counters.timeouts) == before  # none after HELLO
     return times
 
 

@@ -22,7 +22,7 @@ import pytest
 
 from ccpp_cosim.master import (ConnectionCheckError, Simulation, SimulationError, load_system,
                                parse_system, read_results, run_system)
-from ccpp_cosim.model import Model, string
+from ccpp_cosim.model import Model, real, string
 
 TESTS = Path(__file__).resolve().parent
 EDGES = TESTS / "native" / "edges"
@@ -377,3 +377,36 @@ def test_strings_between_in_process_models(tmp_path: Path) -> None:
     expected = [f'a, said "x" {k}' for k in range(6)]
     assert list(rows["a.label"]) == expected
     assert list(rows["b.heard"]) == [""] + expected[1:]  # Gauss–Seidel: a's label of the step
+
+
+class Huge(Model):
+    """Test model: two outputs at ``level`` [1] (1e308: finite, but their sum overflows), and
+    ``bad`` [1] NaN from ``nan_at`` [s] on."""
+
+    variables = (
+        real("level", "parameter", 1e308, "1", "the outputs' value"),
+        real("nan_at", "parameter", 1e9, "s", "when bad turns NaN"),
+        real("x", "output", 0.0, "1", "level"),
+        real("y", "output", 0.0, "1", "level"),
+        real("bad", "output", 0.0, "1", "0, then NaN"),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        self.x = self.y = self.level
+
+    def step(self, t: float, dt: float) -> None:
+        self.x = self.y = self.level
+        self.bad = math.nan if t + dt >= self.nan_at else 0.0
+
+
+def test_finite_values_whose_sum_overflows_run_and_a_nan_is_still_found(tmp_path: Path) -> None:
+    data = {"system": {"name": "huge", "step": 0.1, "stop_time": 0.5},
+            "components": {"h": {"model": "test_master_edges:Huge"}},
+            "outputs": {"signals": ["h.x", "h.y", "h.bad"]}}
+    result = run_system(parse_system(data), tmp_path / "ok", mode="in-process")
+    assert result.status == "ok" and result.steps == 5, result.message
+    np.testing.assert_array_equal(read_results(result.csv)[0]["h.x"], [1e308] * 6)
+    data["components"]["h"]["parameters"] = {"nan_at": 0.3}
+    with pytest.raises(SimulationError, match="h.bad") as caught:
+        run_system(parse_system(data), tmp_path / "nan", mode="in-process")
+    assert "t = 0.3" in str(caught.value), caught.value

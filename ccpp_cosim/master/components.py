@@ -264,6 +264,7 @@ class ModelComponent(Component):
         model = self.model
         fast = model.fast_interface() if "step" not in vars(model) else None
         if fast is None or not hasattr(self, "binding"):
+            self._step = model.step  # as it is now: replaced on the instance after bind, perhaps
             return
         self._fast = fast
         self._write, self._read_held = _fast_exchange(self._buses, self.binding, fast)

@@ -30,6 +30,7 @@ from ccpp_cosim.master.components import (BUS_TYPES, NUMPY_TYPES, Binding, Compo
                                           FmuComponent, VarInfo)
 from ccpp_cosim.master.errors import (ConnectionCheckError, MasterError, ResultsError,
                                       SimulationError, SimulationInterrupted, SimulationTerminated)
+from ccpp_cosim.master.finite import all_finite
 from ccpp_cosim.master.graph import check_connections, conversions, gauss_seidel_order
 from ccpp_cosim.master.native_step import NativeBatch, load_stepper
 from ccpp_cosim.master.records import run_record
@@ -218,7 +219,6 @@ class Simulation:
         self._converters = {name: tuple(np.array(column, dtype=dtype) for column, dtype in
                                         zip(zip(*rows), (np.intp, np.intp, float, float)))
                             for name, rows in converted.items()}
-        self._zeros = np.zeros_like(self.buses["Real"])
         changing = set(sources) | {e.target for e in system.events} | set(self._external)
         for name, component in self.components.items():
             inputs = {kind: [] for kind in BUS_TYPES}
@@ -271,10 +271,8 @@ class Simulation:
             self.components[component].set_values({variable: event.value})
 
     def _check_finite(self, time: float) -> None:
-        # bus · 0 is 0 unless a value is NaN or infinite (inf · 0 is NaN): one cheap dot product
-        # per step; the components are searched only when it fails.
         real = self.buses["Real"]
-        if real.size and real.dot(self._zeros) != 0.0:
+        if real.size and not all_finite(real):
             for component in self.components.values():
                 component.check_finite(self.buses, time)
 
@@ -392,7 +390,7 @@ class Simulation:
             reached = self._t0 + (k + 1) * h
         else:
             reached = self._general_step(k, n_steps, time)
-        if self._real.dot(self._zeros) != 0.0:  # NaN or inf somewhere (x · 0 is 0 for finite x)
+        if not all_finite(self._real):
             self._check_finite(reached)
         return reached
 
