@@ -80,11 +80,11 @@ def _replay_system(args: argparse.Namespace, spec):  # noqa: ANN001, ANN202
     run, the controller settings of the [hil] table."""
     from ccpp_cosim.cli.run import _prepared
     from ccpp_cosim.console.session import with_panel_outputs
-    from ccpp_cosim.master.hil import _with_component_settings
+    from ccpp_cosim.master.hil import with_component_settings
 
     simulated = _prepared(_options(args, None))
     if args.hil:
-        simulated = _with_component_settings(simulated)
+        simulated = with_component_settings(simulated)
     return with_panel_outputs(simulated.with_changes(step=spec.step, events=()))
 
 

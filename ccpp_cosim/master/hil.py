@@ -61,7 +61,7 @@ def swap_in_proxy(system: SystemSpec, port: str, **proxy_parameters: Any) -> Sys
     own = {k: v for k, v in system.hil.parameters.items() if "." not in k}
     proxy = ComponentSpec(PROXY, fmu=PROXY_FMU,
                           parameters={**own, **proxy_parameters, "port": port})
-    system = _with_component_settings(system)
+    system = with_component_settings(system)
     return system.with_changes(
         name=f"{system.name}-hil",
         step=rig_step(system),
@@ -84,8 +84,15 @@ def rig_step(system: SystemSpec) -> float:
     return step
 
 
-def _with_component_settings(system: SystemSpec) -> SystemSpec:
-    """The ``component.parameter`` entries of ``[hil] parameters`` applied (not over --set)."""
+def with_component_settings(system: SystemSpec) -> SystemSpec:
+    """``system`` with the ``component.parameter`` entries of its ``[hil] parameters`` set on
+    the components that stay with the rig in the loop (``"controller.speed_kp"``: gains chosen
+    for the link's delay); a name also set on the command line (``--set``) keeps that value.
+
+    Used by :func:`swap_in_proxy` and by anything that runs the same system simulated with the
+    rig's settings (the console's replay of a rig run). Raises :class:`SystemFileError` for an
+    entry naming a component the system lacks or one the rig replaces.
+    """
     assert system.hil is not None
     overridden = {name for name, _ in system.overrides}
     names = {c.name for c in system.components}
