@@ -173,6 +173,30 @@ def test_in_real_time_the_firmware_clock_and_plant_follow_the_wall_clock(binary)
     assert steps and all(abs(dt / 0.002 - round(dt / 0.002)) < 1e-9 for dt in steps)
 
 
+def test_in_real_time_the_firmware_reads_a_steady_motor_at_its_speed(binary) -> None:
+    # The paced run of the default system against this build swung 450 +- 42 rpm (down to 200):
+    # the stub fired the Hall edges in plant time, which trails the sketch's clock by up to a
+    # plant step and more, so the sketch's bound for a slowing motor (no edge for longer than
+    # the last period) read a steady 450 rpm (an edge every 3.7 ms) as anything down to ~290.
+    from test_rig_safety import SteppedPlant          # advances in whole 2 ms steps only
+
+    plant = SteppedPlant()
+    plant.gain_rpm_per_v, plant.time_constant = GAIN, TAU
+    volts = 1.5                                       # 450 rpm, the default system's setpoint
+    with FirmwareRig(plant, lockstep=False, binary=binary) as rig, Link(rig.device) as link:
+        start(link)
+        first = command(link, 1, v_ref_mv=round(volts * 1000), rate_mpps=0, dt_us=2000)
+        speeds, k = [], 1
+        while len(speeds) < 150:
+            time.sleep(0.002)
+            k += 1
+            telemetry = command(link, k, v_ref_mv=round(volts * 1000), rate_mpps=0, dt_us=2000)
+            if (telemetry.time_us - first.time_us) * 1e-6 > 12 * TAU:   # settled to 450 e^-12
+                speeds.append(telemetry.hall_speed_rpm)
+    # an edge period to the microsecond: 3703 or 3704 us at 450 rpm, 0.12 rpm apart
+    assert max(abs(s - GAIN * volts) for s in speeds) < 0.5, sorted(speeds)[:5]
+
+
 def test_the_firmware_watchdog_trips_when_the_host_stops_reading(binary) -> None:
     with firmware(binary) as rig, Link(rig.device) as link:
         start(link, watchdog_ms=200)

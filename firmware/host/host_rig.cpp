@@ -16,7 +16,12 @@
 // Clock: "--lockstep" (the emulator's lockstep): the clock is the plant's time, advanced by the
 // dt of each COMMAND of a new step and back to 0 at each HELLO; the watchdog runs on the wall
 // clock. "--realtime": the clock is the wall clock, the plant stepped with it in slices of at
-// least 1 ms. A plant that cannot keep up (a loaded host) must not look like a stalled motor:
+// least 1 ms. The Hall edges then come on the clock, at the plant's latest speed, before each
+// pass of the sketch's loop (as a motor's edges come whatever the plant's computing does): fired
+// in plant time, which trails the clock by up to a slice, they made the sketch's bound for a
+// slowing motor (no edge for longer than the last period) read a steady 450 rpm as low as 200,
+// and the paced loop swing by +-250 rpm. A plant that cannot keep up (a loaded host) must not
+// look like a stalled motor:
 // the clock then runs at most HOST_SLICE_US ahead of the plant (so the sketch's interlocks judge
 // Hall edges and time alike), and the rig's time falls behind the wall clock, which the host
 // sees in the telemetry's time_us; the watchdog stays on the wall clock.
@@ -66,7 +71,7 @@ double hall_next_us = -1.0;                  // clock time of the next Hall edge
 
 // the clock
 uint64_t boot_ns = 0, clock_us = 0, plant_mark_us = 0;
-bool in_slice = false;
+bool clock_held = false;                     // in a plant slice or an edge's interrupt: set by hand
 
 uint64_t wall_us(void)
 {
@@ -77,7 +82,7 @@ uint64_t wall_us(void)
 
 uint64_t sync_clock(void)
 {
-    if (!in_slice && !lockstep) {
+    if (!clock_held && !lockstep) {
         uint64_t w = wall_us();
         uint64_t ahead = plant_mark_us + HOST_SLICE_US;   // the plant's time plus one slice
         uint64_t c = w < ahead ? w : ahead;
@@ -110,6 +115,7 @@ double hall_interval_us(void)
     return rpm < 1e-3 ? -1.0 : 60e6 / (rpm * RIG_HALL_EDGES_PER_REV);
 }
 
+// The Hall edges due by the clock, at the plant's latest speed.
 void fire_hall_edges(void)
 {
     double interval = hall_interval_us();
@@ -120,6 +126,8 @@ void fire_hall_edges(void)
     if (hall_next_us < 0.0)
         hall_next_us = (double)clock_us + interval;
     uint64_t now = clock_us;
+    bool held = clock_held;
+    clock_held = true;
     while (hall_next_us <= (double)now) {
         clock_us = (uint64_t)hall_next_us;   // the interrupt reads the edge's time
         if (hall_isr)
@@ -127,20 +135,24 @@ void fire_hall_edges(void)
         hall_next_us += interval;
     }
     clock_us = now;
+    clock_held = held;
 }
 
-// One slice of plant time: the step timer and the Hall edges over it, then the plant's step.
+// One slice of plant time: the step timer (and in lockstep the Hall edges) over it, then the
+// plant's step.
 void run_exchange(uint64_t start_us, uint32_t dt_us)
 {
-    in_slice = true;
+    clock_held = true;
     memset(pulses, 0, sizeof pulses);
     for (uint32_t t = TICK_US; t <= dt_us; t += TICK_US) {
         clock_us = start_us + t;
-        fire_hall_edges();
+        if (lockstep)
+            fire_hall_edges();
         TIMER3_COMPA_vect();
     }
     clock_us = start_us + dt_us;
-    fire_hall_edges();
+    if (lockstep)
+        fire_hall_edges();
     int enable = pin_value[wiring.enable] ? 1 : 0;
     long v_ref_mv = ICR1 ? lround(OCR1A * 10000.0 / ICR1) : 0;   // Timer1 PWM, 0-10 V
     int d[3];
@@ -155,7 +167,7 @@ void run_exchange(uint64_t start_us, uint32_t dt_us)
         hall_next_us = -1.0;
     else if (hall_next_us < 0.0)
         hall_next_us = (double)clock_us + interval;
-    in_slice = false;
+    clock_held = false;
 }
 
 // Plant time in exchanges of at most plant_slice_us, so that the Hall edges follow the speed.
@@ -297,6 +309,10 @@ int main(int argc, char **argv)
     read_reading();
     setup();
     for (;;) {
+        if (!lockstep) {
+            sync_clock();
+            fire_hall_edges();
+        }
         loop();
         if (!lockstep) {
             uint64_t now = sync_clock(), wall = wall_us();
