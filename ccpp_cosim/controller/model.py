@@ -217,6 +217,11 @@ class CcppController(Model):
         self._reals[:] = values[:n_reals]
         self._integers[:] = values[n_reals:n_reals + n_integers]
         self._booleans[:] = values[n_reals + n_integers:]
+        # The kernels compiled (or loaded from numba's cache) now, by a call that runs no
+        # sample, not in the first step: a paced run's wall clock starts after initialisation,
+        # and the first step of a newly built FMU, compiling them, was 2-3 s late (HIL).
+        samples.run_samples(float(start_time), 0.0, 0, self._work, self._integers,
+                            self._booleans)
         if self.allocation_on:
             self._allocate(start_time)
 

@@ -41,9 +41,10 @@ class PacingReport:
         return asdict(self)
 
     def summary(self) -> str:
+        where = f" (step {self.worst_late_step})" if self.worst_late_step is not None else ""
         return (f"{self.steps} steps, {self.late_steps} late by more than "
                 f"{1e3 * self.tolerance:.2f} ms ({100 * self.late_fraction:.2f} %), worst "
-                f"lateness {1e3 * self.worst_lateness:.3f} ms, mean "
+                f"lateness {1e3 * self.worst_lateness:.3f} ms{where}, mean "
                 f"{1e3 * self.mean_lateness:.3f} ms, jitter (std) {1e3 * self.jitter_std:.3f} ms")
 
 
