@@ -38,6 +38,13 @@ const model = Bokeh.documents[0].get_model_by_name(arguments[0])
 return model ? model[arguments[1]] : null
 """
 
+# What the Div named arguments[0] shows (the page writes the changing texts into it directly).
+_SHOWN_JS = """
+const model = Bokeh.documents[0].get_model_by_name(arguments[0])
+const view = model ? Bokeh.index.find_one(model) : null
+return view && view.markup_el ? view.markup_el.textContent : null
+"""
+
 
 def chromium_available() -> str | None:
     """None if a headless Chromium and its driver are here, else what is missing."""
@@ -112,7 +119,8 @@ class HeadlessPanel:
         field.send_keys(Keys.END + Keys.BACKSPACE * (len(old) + 2) + text + Keys.ENTER)
 
     def text(self, name: str) -> str:
-        return self.value(name, "text") or ""
+        """The text the page shows in the display (a Div) ``name``."""
+        return self.driver.execute_script(_SHOWN_JS, name) or ""
 
     def key(self, key: str) -> None:
         from selenium.webdriver.common.action_chains import ActionChains

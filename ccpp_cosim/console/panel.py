@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from bokeh.document import Document
 from bokeh.events import DocumentReady, Tap
-from bokeh.layouts import column, gridplot, row
+from bokeh.layouts import column, row
 from bokeh.models import (Button, ColumnDataSource, CustomJS, Div, RadioButtonGroup, Select,
                           Slider, Spinner, TextInput, Toggle)
 from bokeh.plotting import figure
@@ -61,6 +61,38 @@ document.addEventListener('keydown', (e) => {
   }
 }, true)
 """
+
+# The texts that change at every refresh (status line, reached settings, rig line, message)
+# are written by the page into their Divs' own elements: a change of a Div's ``text`` makes
+# Bokeh render the Div anew and lay out the whole document again, every plot with it (measured:
+# the larger part of the page's time at 20 refreshes a second).
+_READOUT_JS = """
+const data = readout.data
+for (let k = 0; k < displays.length; k++) {
+  const view = Bokeh.index.find_one(displays[k])
+  const text = data[names[k]][0]
+  if (view != null && view.markup_el != null && view.markup_el.innerHTML !== text)
+    view.markup_el.innerHTML = text
+}
+"""
+
+
+_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
+_KEY_HEIGHT = 30
+_KEY_STYLE = {"font-size": "11px", "line-height": "1.25"}
+
+
+def _is_demand(signal: str) -> bool:
+    return "target" in signal or "reference" in signal or signal.endswith("_cmd")
+
+
+def _key(signals: list[str], width: int) -> Div:
+    """A plot's key as a fixed piece of HTML under it: a Bokeh legend is laid out and drawn
+    anew with every new sample (measured: a fifth of the page's time)."""
+    entries = (f'<span style="color:{_COLORS[k % len(_COLORS)]}">'
+               f'{"- -" if _is_demand(s) else "—"} {s.split(".")[1]}</span>'
+               for k, s in enumerate(signals))
+    return Div(text=" &nbsp;".join(entries), width=width, height=_KEY_HEIGHT, styles=_KEY_STYLE)
 
 
 def _reached(l_measured: tuple[float, float, float]) -> tuple[float, ...] | None:
@@ -97,10 +129,10 @@ class Panel:
         try:
             action = checked(name, values, self.client)
         except ConsoleInputError as error:
-            self.message.text = f"refused: {error}"
-            return
-        refused = self.session.submit(action)
-        self.message.text = refused or f"{name}: sent"
+            self._say("message", f"refused: {error}")
+        else:
+            self._say("message", self.session.submit(action) or f"{name}: sent")
+        self._publish()
 
     def _control(self, widget: Any) -> Any:
         self._controls.append(widget)
@@ -159,8 +191,26 @@ class Panel:
         for model in self.doc.models:  # a class per name: the browser tests find them by it
             if model.name and hasattr(model, "css_classes"):
                 model.css_classes = [*model.css_classes, f"ccpp-{model.name}"]
+        self._displays = {"status": self.status, "message": self.message, "rig": self.rig,
+                          **{f"reached_{s}": self.reached[s] for s in SETTING_NAMES}}
+        self._texts = {name: div.text for name, div in self._displays.items()}
+        self.readout = ColumnDataSource({name: [text] for name, text in self._texts.items()})
+        self.readout.js_on_change("data", CustomJS(
+            args={"readout": self.readout, "names": list(self._displays),
+                  "displays": list(self._displays.values())}, code=_READOUT_JS))
+        self.doc.add_root(self.readout)  # a model of the page only if the document holds it
         self._set_enabled()
         self.refresh()
+        for name, div in self._displays.items():  # the page's first picture has them
+            div.text = self._texts[name]
+
+    def _say(self, display: str, text: str) -> None:
+        self._texts[display] = text
+
+    def _publish(self) -> None:
+        """The displays' texts to the page, if any changed (one small message)."""
+        if any(self.readout.data[name][0] != text for name, text in self._texts.items()):
+            self.readout.data = {name: [text] for name, text in self._texts.items()}
 
     def _speed_label(self) -> str:
         speed = self.session.pacer.speed
@@ -314,25 +364,19 @@ class Panel:
         self.source.js_on_change("streaming", CustomJS(
             args={"drawn": self.drawn, "source": self.source},
             code="const r = source.data.refresh; drawn.value = String(r[r.length - 1])"))
-        colors = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
-        figures = []
+        figures, keys = [], []
         for title, wanted in panels:
             present = [s for s in wanted if s in signals]
             plot = figure(height=190, width=420, title=title, tools="xpan,xwheel_zoom,reset",
                           toolbar_location=None, output_backend="canvas",
                           name=f"plot_{len(figures)}")
             for k, signal in enumerate(present):
-                dashed = "target" in signal or "reference" in signal or signal.endswith("_cmd")
-                plot.line("t", signal, source=self.source, legend_label=signal.split(".")[1],
-                          color=colors[k % len(colors)],
-                          line_dash="dashed" if dashed else "solid")
-            if present:
-                plot.legend.location = "top_left"
-                plot.legend.label_text_font_size = "8pt"
-                plot.legend.background_fill_alpha = 0.5
-            else:
+                plot.line("t", signal, source=self.source, color=_COLORS[k % len(_COLORS)],
+                          line_dash="dashed" if _is_demand(signal) else "solid")
+            if not present:
                 plot.title.text = f"{title}: not measured here"
             figures.append(plot)
+            keys.append(_key(present, plot.width))
         polar = figure(height=190, width=220, title="side force F_y, F_z [N]",
                        match_aspect=True, tools="", toolbar_location=None, name="plot_polar")
         for radius in (2.5, 5.0):
@@ -340,21 +384,30 @@ class Panel:
             polar.line(radius * np.cos(angles), radius * np.sin(angles), color="#dddddd")
         if {"propeller.force_y_mean", "propeller.force_z_mean"} <= signals:
             polar.line("propeller.force_y_mean", "propeller.force_z_mean", source=self.source,
-                       color="#1f77b4")
+                       color=_COLORS[0])
         polar.scatter("controller.force_y_cmd", "controller.force_z_cmd", source=self.source,
-                      color="#d62728", size=3)
+                      color=_COLORS[1], size=3)
         figures.append(polar)
+        keys.append(Div(text=f'<span style="color:{_COLORS[0]}">— force (mean)</span> '
+                             f'<span style="color:{_COLORS[1]}">• demand</span>',
+                        width=polar.width, height=_KEY_HEIGHT, styles=_KEY_STYLE))
         self.rig = Div(text="", name="rig", width=1250, height=20,
                        styles={"font-family": "monospace"})
-        return column(gridplot([figures[0:3], figures[3:6]], toolbar_location=None),
-                      self.rig)
+        for plot in figures:
+            # The page computes the auto ranges as the data come in; sent back to the server
+            # they were 110 patches a second, each answered, each taking the interpreter lock
+            # from the stepping thread.
+            plot.x_range.syncable = plot.y_range.syncable = False
+        cells = [column(plot, key) for plot, key in zip(figures, keys)]
+        return column(row(*cells[0:3]), row(*cells[3:6]), self.rig)
 
     # ------------------------------------------------------------------ control seat
 
     def _take_control(self) -> None:
         self.controlling = self.session.seat.claim(self.client)
-        self.message.text = ("you control the console" if self.controlling
-                             else "another client controls the console")
+        self._say("message", "you control the console" if self.controlling
+                  else "another client controls the console")
+        self._publish()
         self._set_enabled()
 
     def _set_enabled(self) -> None:
@@ -385,6 +438,7 @@ class Panel:
             rollover = int(POINTS_PER_REFRESH * 1000 / REFRESH_MS * 6)
             self.source.stream(new, rollover=rollover)
             self._show(rows[-1])
+            self._publish()
         self._sync_controls()
 
     def _value(self, latest: np.ndarray, signal: str) -> float | None:
@@ -403,33 +457,31 @@ class Panel:
         ended = "" if status["running"] else " | run ended" + (
             f": {status['error']}" if status["error"] else "")
         role = "you control" if self.controlling else "read-only"
-        self.status.text = (
-            f"<b>t = {latest[0]:.3f} s</b> | {state} | {run} | {role} | overruns "
-            f"{pacing.late_steps} of {pacing.steps} steps (worst {1e3 * pacing.worst_lateness:.1f}"
-            f" ms){ended}")
+        self._say("status", f"<b>t = {latest[0]:.3f} s</b> | {state} | {run} | {role} | "
+                  f"overruns {pacing.late_steps} of {pacing.steps} steps (worst "
+                  f"{1e3 * pacing.worst_lateness:.1f} ms){ended}")
         measured = [self._value(latest, f"controller.L_measured_{j}") for j in (1, 2, 3)]
         reached = _reached(tuple(measured)) if None not in measured else None
         for k, setting in enumerate(SETTING_NAMES):
-            self.reached[setting].text = ("reached —" if reached is None
-                                          else f"reached {reached[k]:.2f}°")
+            self._say(f"reached_{setting}", "reached —" if reached is None
+                      else f"reached {reached[k]:.2f}°")
         if session.hil:
             rig_state = self._value(latest, "rig.rig_state")
             name = RigState(int(rig_state)).name if rig_state is not None else "?"
             values = {s: self._value(latest, f"rig.{s}") for s in
                       ("round_trip", "link_failed_steps", "link_crc_errors", "link_timeouts",
                        "fault_flags")}
-            self.rig.text = (f"rig {name} | round trip {1e3 * (values['round_trip'] or 0):.2f}"
-                             f" ms | missed steps {values['link_failed_steps']:.0f} | "
-                             f"timeouts {values['link_timeouts']:.0f} | CRC errors "
-                             f"{values['link_crc_errors']:.0f} | faults "
-                             f"{values['fault_flags']:.0f}")
+            self._say("rig", f"rig {name} | round trip {1e3 * (values['round_trip'] or 0):.2f}"
+                      f" ms | missed steps {values['link_failed_steps']:.0f} | timeouts "
+                      f"{values['link_timeouts']:.0f} | CRC errors "
+                      f"{values['link_crc_errors']:.0f} | faults {values['fault_flags']:.0f}")
         else:
             pulses = [self._value(latest, f"linkage.pulses_{j}") for j in (1, 2, 3)]
             counts = ", ".join("—" if p is None else f"{p:.0f}" for p in pulses)
-            self.rig.text = f"simulated rig | actuator positions [pulse] {counts}"
+            self._say("rig", f"simulated rig | actuator positions [pulse] {counts}")
         if len(session.messages) > self._messages_shown:
             self._messages_shown = len(session.messages)
-            self.message.text = session.messages[-1]
+            self._say("message", session.messages[-1])
 
     def _sync_controls(self) -> None:
         """Show the operator state as it is (after another client's, a disarm's or an
