@@ -218,6 +218,60 @@ def test_a_reset_fmu_instance_runs_bit_identical_to_a_fresh_one(lag_fmu: Path,
     assert fresh[1]["lag.y"][-1] == pytest.approx(2.5 * (1 - math.exp(-0.5 / 0.3)), rel=1e-9)
 
 
+#: The default system's per-step kernels, one of each model's and the master's.
+STEP_KERNELS = ("ccpp_cosim.bldc.step.bldc_step", "ccpp_cosim.propeller.step_kernel.propeller_step",
+                "ccpp_cosim.controller.samples.run_samples",
+                "ccpp_cosim.linkage.stepping.linkage_step", "ccpp_cosim.master.finite.all_finite")
+
+
+def _compiled_kernels() -> dict[str, int]:
+    """This process's numba kernels of ccpp_cosim: module.name -> compiled signatures."""
+    from numba.core.registry import CPUDispatcher
+
+    return {f"{name}.{attribute}": len(value.signatures)
+            for name, module in list(sys.modules.items()) if name.startswith("ccpp_cosim.")
+            for attribute, value in list(vars(module).items())
+            if isinstance(value, CPUDispatcher)}
+
+
+def test_a_joining_worker_compiles_the_kernels_before_its_first_run(client: object,
+                                                                      tmp_path: Path) -> None:
+    """The warm-up plugin of a sweep of the default system runs on a worker that joins the
+    cluster: a fresh process that has run nothing has the step kernels compiled (or loaded
+    from the cache) before its first run, and that run compiles nothing more."""
+    from ccpp_cosim import systems
+    from ccpp_cosim.master import load_system
+    from ccpp_cosim.sweep import workers
+
+    system = load_system(systems.resolve("ccpp"))
+    spec = parse_sweep({"parameters": {"controller.speed_kp": [0.004]},
+                        "figures": {"rpm": {"signal": "bldc.speed_rpm", "kind": "final"}}},
+                       system=system.with_changes(stop_time=25 * system.step))
+    cluster = client.cluster
+    name = workers.warm_up(client, spec.system, spec.mode)
+    present = set(client.nthreads())
+    try:
+        cluster.scale(len(present) + 1)
+        client.wait_for_workers(len(present) + 1, timeout=120)
+        (joined,) = set(client.nthreads()) - present
+        compiled = client.run(_compiled_kernels, workers=[joined])[joined]
+        assert {kernel: compiled.get(kernel, 0) > 0 for kernel in STEP_KERNELS} == dict.fromkeys(
+            STEP_KERNELS, True)
+        case = spec.runs()[0]
+        row = client.submit(workers.run_on_worker, spec.system, case.values, case.run_id,
+                            spec.mode, spec.figures, "none", workers=[joined],
+                            allow_other_workers=False, pure=False).result()
+        assert row["status"] == "ok", row["message"]
+        assert row["steps"] == 25
+        assert client.run(_compiled_kernels, workers=[joined])[joined] == compiled
+    finally:
+        workers.withdraw(client, [name])
+        cluster.scale(len(present))
+        deadline = time.monotonic() + 60
+        while len(client.nthreads()) > len(present) and time.monotonic() < deadline:
+            time.sleep(0.1)
+
+
 class CrashingModel(Model):
     """Ends its whole process at ``crash_time`` [s] when ``crash`` is 1, as a segfault would."""
 

@@ -2,7 +2,9 @@
 
 The CSV on disk is the record of what is done: a sweep that is stopped at any point leaves
 every finished row in it, and a rerun reads it back to skip those runs. When a sweep ends the
-table is rewritten in the sweep's order (and as Parquet, when pyarrow can be imported).
+table is rewritten in the sweep's order (and as Parquet, when pyarrow can be imported), from
+the file: a row appended is not kept in memory, so a sweep of any length holds only the status
+of the runs that were in the table when it began.
 """
 
 from __future__ import annotations
@@ -42,14 +44,14 @@ class ResultTable:
     def __init__(self, path: Path, columns: Sequence[str]) -> None:
         self.path = Path(path)
         self.columns = list(columns)
-        self.rows: dict[str, dict[str, str]] = {}
+        self.status: dict[str, str] = {}  # run id -> status of the rows there at the start
         if self.path.is_file() and self.path.stat().st_size > 0:
             header, rows = _read_rows(self.path)
             if header != self.columns:
                 raise SweepTableError(
                     f"{self.path}: its columns ({', '.join(header)}) are not this sweep's "
                     f"({', '.join(self.columns)}); rerun with --restart, or use another --out")
-            self.rows = {row["run_id"]: row for row in rows}
+            self.status = {row["run_id"]: row["status"] for row in rows}
             self._drop_partial_line()
             self._file = self.path.open("a", encoding="utf-8", newline="")
         else:
@@ -68,25 +70,25 @@ class ResultTable:
 
     def done(self, retry_failed: bool = False) -> set[str]:
         """Ids of the runs to skip: every recorded run, or only the successful ones."""
-        return {run_id for run_id, row in self.rows.items()
-                if not retry_failed or row.get("status") == "ok"}
+        return {run_id for run_id, status in self.status.items()
+                if not retry_failed or status == "ok"}
 
     def append(self, row: dict[str, Any]) -> None:
-        text = {column: _text(row.get(column)) for column in self.columns}
-        self._writer.writerow([text[column] for column in self.columns])
+        self._writer.writerow([_text(row.get(column)) for column in self.columns])
         self._file.flush()
-        self.rows[text["run_id"]] = text
 
     def close(self) -> None:
         if not self._file.closed:
             self._file.close()
 
     def finish(self, order: Iterable[str]) -> Path | None:
-        """Rewrite the table in the sweep's order (rows of other sweeps' runs last); write the
-        Parquet twin if pyarrow is there. Returns the Parquet path or None."""
+        """Rewrite the table in the sweep's order, one row per run id (the last written: a
+        failed run's retry replaces it), rows of other sweeps' runs last; write the Parquet
+        twin if pyarrow is there. Returns the Parquet path or None."""
         self.close()
         ranked = {run_id: k for k, run_id in enumerate(order)}
-        rows = sorted(self.rows.values(), key=lambda r: ranked.get(r["run_id"], len(ranked)))
+        latest = {row["run_id"]: row for row in _read_rows(self.path)[1]}
+        rows = sorted(latest.values(), key=lambda r: ranked.get(r["run_id"], len(ranked)))
         staging = self.path.with_suffix(".csv.tmp")
         with staging.open("w", encoding="utf-8", newline="") as handle:
             writer = csv.writer(handle, lineterminator="\n")
