@@ -46,6 +46,8 @@ POINTS_PER_REFRESH = 4     # at most this many new points per series per refresh
 #: Refreshes sent and not yet drawn by the page: beyond this the server waits (a page that
 #: cannot keep up gets fewer, larger refreshes instead of a growing backlog), at most 1 s.
 IN_FLIGHT = 2
+PLOT_SECONDS = 6.0         # s of wall time the plots show at real time
+ROLLOVER = int(POINTS_PER_REFRESH * 1000 / REFRESH_MS * PLOT_SECONDS)  # points kept per series
 SPEEDS = ("0.25", "0.5", "1", "2", "5", "10")
 
 # Escape or the space bar (outside text fields) is the emergency stop; the heartbeat tells the
@@ -361,6 +363,8 @@ class Panel:
                         if s in polar_signals or any(s in wanted for _, wanted in panels)]
         self.source = ColumnDataSource({"t": [], "refresh": [],
                                         **{s: [] for s in self.plotted}})
+        self._streamed = ["t", *self.plotted]
+        self._streamed_columns = [0] + [2 + self.session.signals.index(s) for s in self.plotted]
         self.source.js_on_change("streaming", CustomJS(
             args={"drawn": self.drawn, "source": self.source},
             code="const r = source.data.refresh; drawn.value = String(r[r.length - 1])"))
@@ -432,11 +436,11 @@ class Panel:
             self._sent_at = now
             stride = max(1, math.ceil(len(rows) / POINTS_PER_REFRESH))
             picked = rows[len(rows) - 1::-stride][::-1]
-            new = {"t": picked[:, 0], "refresh": np.full(len(picked), self._sent)}
-            for signal in self.plotted:
-                new[signal] = picked[:, 2 + session.signals.index(signal)]
-            rollover = int(POINTS_PER_REFRESH * 1000 / REFRESH_MS * 6)
-            self.source.stream(new, rollover=rollover)
+            # Lists, not arrays: Bokeh sends each array as a websocket frame of its own (30 a
+            # refresh), a list inside the message's one JSON text.
+            new = dict(zip(self._streamed, picked[:, self._streamed_columns].T.tolist()))
+            new["refresh"] = [self._sent] * len(picked)
+            self.source.stream(new, rollover=ROLLOVER)
             self._show(rows[-1])
             self._publish()
         self._sync_controls()
