@@ -10,10 +10,12 @@ both runs (mean, standard deviation, largest deviation from the setpoint), the l
 and the load average before and after; the verdict: the HIL speed's settled mean within 1 % of
 the setpoint of the all-simulated run's, and its standard deviation within 1 % of the setpoint
 (no limit cycle). A rig whose plant fell more than 50 ms behind the wall clock (a host that
-could not step it in real time) is named as the cause, not the loop.
+could not step it in real time), or more than 1 % of the steps late, is named as the cause, not
+the loop.
 
 Run: ``python scripts/hil_realtime.py [--seconds 60] [--rig emulator|firmware] [--baud B]
-[--step S] [--set controller.speed_kp=0.0044 ...]`` (default: the system's ``[hil]`` table).
+[--step S] [--set controller.speed_kp=0.0044 ...] [--out DIR]`` (default: the system's ``[hil]``
+table; ``--out`` keeps both runs' CSV and ``run.json`` in ``DIR/sim`` and ``DIR/hil``).
 The all-simulated run uses the controller settings the ``[hil]`` table gives the rig. Needs an otherwise idle machine: a host
 that cannot keep real time shows up as late steps, and so does its effect on the loop.
 """
@@ -39,6 +41,7 @@ SETPOINT_RPM = 450.0
 TOLERANCE = 0.01          # of the setpoint (README)
 SETTLE_S = 2.0            # s: the spin-up is over
 LAG_LIMIT = 0.05          # s: a rig clock further behind did not keep real time
+LATE_LIMIT = 0.01         # of the steps: more late ones, and the host did not keep real time
 
 
 def start_rig(rig: str, baud: int, seconds: float) -> tuple[subprocess.Popen, str]:
@@ -65,6 +68,8 @@ def main() -> int:
                         help="communication step with the rig [s] (default: [hil] step)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="a parameter for both runs, e.g. controller.speed_kp=0.0011")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="keep both runs' results here (sim/, hil/; default: a temp dir)")
     args = parser.parse_args()
     values = {}
     for item in args.set:
@@ -76,7 +81,8 @@ def main() -> int:
                     if "." in k and k not in values}
     simulated_spec = apply_values(spec, hil_settings, source="[hil]") if hil_settings else spec
     print(f"load average before: {load()}")
-    with tempfile.TemporaryDirectory() as out:
+    with tempfile.TemporaryDirectory() as scratch:
+        out = args.out or scratch
         simulated = read_results(Simulation(simulated_spec, mode="in-process").run(
             Path(out) / "sim", progress=False).csv)[0]
         baud = args.baud if args.baud is not None else int(spec.hil.parameters.get("baudrate", 0))
@@ -99,6 +105,9 @@ def main() -> int:
             process.terminate()
             process.wait(10)
     sim_speed, hil_speed = settled(simulated, "bldc.hall_speed_rpm"), settled(hil, "rig.hall_speed_rpm")
+    if not hil_speed.size:
+        print(f"HIL run ({status}) ended before {SETTLE_S:g} s: no settled speed to compare")
+        return 1
     reference = sim_speed.mean()
     for name, speed in (("all-simulated", sim_speed), (f"HIL ({args.rig})", hil_speed)):
         print(f"{name:>16}: speed after {SETTLE_S:g} s mean {speed.mean():.2f} rpm, std "
@@ -122,6 +131,10 @@ def main() -> int:
     if lag > LAG_LIMIT:
         print(f"not a real-time test: the rig's clock fell up to {lag:.3f} s behind the host's "
               "(its plant could not be stepped in real time on this machine), not a rig fault")
+    if report.pacing is not None and report.pacing.late_fraction > LATE_LIMIT:
+        print(f"not a real-time test: {100 * report.pacing.late_fraction:.1f} % of the steps "
+              "were late (the host could not keep the step's wall deadlines), which the loop "
+              "felt as a shorter and uneven step")
     return 0 if ok else 1
 
 

@@ -73,7 +73,7 @@ def command(link: Link, step: int, v_ref_mv: int = 4000, rate_mpps: int = 200_00
 def test_the_firmware_senses_the_stand_in_plant_through_its_pins(binary) -> None:
     with firmware(binary) as rig, Link(rig.device) as link:
         identity = start(link)
-        assert identity.firmware == "fw-1.1-host" and identity.capabilities & Capability.LOCKSTEP
+        assert identity.firmware == "fw-1.2-host" and identity.capabilities & Capability.LOCKSTEP
         for k in range(40):
             telemetry = command(link, k + 1)
         t = 40 * DT_US_STEP * 1e-6

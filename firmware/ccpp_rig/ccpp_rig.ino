@@ -28,14 +28,14 @@
 
 #ifdef RIG_HOST_BUILD
 #define RIG_CAPABILITIES (host_lockstep_enabled() ? 1 : 0)
-#define RIG_FIRMWARE_NAME "fw-1.1-host"
+#define RIG_FIRMWARE_NAME "fw-1.2-host"
 #define RIG_HOST_HELLO() host_hello()
 #define RIG_HOST_COMMAND(c) host_lockstep(c)
 #define RIG_HOST_WIRE() host_wire(PIN_DRIVE_ENABLE, PIN_DRIVE_DIR, PIN_V_REF_PWM, PIN_STEP, \
                                   PIN_DIR, PIN_POT, PIN_HALL)
 #else
 #define RIG_CAPABILITIES 0                   // a real rig: no lockstep
-#define RIG_FIRMWARE_NAME "fw-1.1"
+#define RIG_FIRMWARE_NAME "fw-1.2"
 #define RIG_HOST_HELLO()
 #define RIG_HOST_COMMAND(c)
 #define RIG_HOST_WIRE()
@@ -196,10 +196,12 @@ static void check_stall(void)
         stall_armed = false;
         return;
     }
-    uint32_t now = millis();
     noInterrupts();
     uint32_t edges = hall_edges, last_edge = hall_last_edge_ms;
     interrupts();
+    // after the edge's time is read: an edge between the two reads could otherwise be a
+    // millisecond after now, and now - last_edge wrap to 2^32 - 1 (a healthy motor faulted)
+    uint32_t now = millis();
     if (!stall_armed) {
         stall_armed = true;
         stall_armed_ms = now;

@@ -16,15 +16,15 @@
 // Clock: "--lockstep" (the emulator's lockstep): the clock is the plant's time, advanced by the
 // dt of each COMMAND of a new step and back to 0 at each HELLO; the watchdog runs on the wall
 // clock. "--realtime": the clock is the wall clock, the plant stepped with it in slices of at
-// least 1 ms. The Hall edges then come on the clock, at the plant's latest speed, before each
-// pass of the sketch's loop (as a motor's edges come whatever the plant's computing does): fired
-// in plant time, which trails the clock by up to a slice, they made the sketch's bound for a
-// slowing motor (no edge for longer than the last period) read a steady 450 rpm as low as 200,
-// and the paced loop swing by +-250 rpm. A plant that cannot keep up (a loaded host) must not
-// look like a stalled motor:
-// the clock then runs at most HOST_SLICE_US ahead of the plant (so the sketch's interlocks judge
-// Hall edges and time alike), and the rig's time falls behind the wall clock, which the host
-// sees in the telemetry's time_us; the watchdog stays on the wall clock.
+// least 1 ms. The Hall edges then come on the clock, at the plant's latest speed, whenever the
+// sketch reads the clock or enters a critical section (as a motor's edges come whatever the
+// plant's computing does): fired in plant time, which trails the clock by up to a slice, they
+// made the sketch's bound for a slowing motor (no edge for longer than the last period) read a
+// steady 450 rpm as low as 200, and the paced loop swing by +-250 rpm. A plant that cannot keep
+// up (a loaded host) must not look like a stalled motor: the clock then runs at most
+// HOST_SLICE_US ahead of the plant (so the sketch's interlocks judge Hall edges and time alike),
+// and the rig's time falls behind the wall clock, which the host sees in the telemetry's
+// time_us; the watchdog stays on the wall clock.
 #include "Arduino.h"
 #include "host_pty.h"
 #include "rig_limits.h"
@@ -80,18 +80,6 @@ uint64_t wall_us(void)
     return ((uint64_t)ts.tv_sec * 1000000000ULL + (uint64_t)ts.tv_nsec - boot_ns) / 1000ULL;
 }
 
-uint64_t sync_clock(void)
-{
-    if (!clock_held && !lockstep) {
-        uint64_t w = wall_us();
-        uint64_t ahead = plant_mark_us + HOST_SLICE_US;   // the plant's time plus one slice
-        uint64_t c = w < ahead ? w : ahead;
-        if (c > clock_us)
-            clock_us = c;
-    }
-    return clock_us;
-}
-
 // ---------------------------------------------------------------- the plant's end
 void read_reading(void)
 {
@@ -136,6 +124,23 @@ void fire_hall_edges(void)
     }
     clock_us = now;
     clock_held = held;
+}
+
+// Real time: the clock to the wall clock (at most one slice ahead of the plant), the motor's
+// Hall edges due by then delivered (so the sketch never reads a time past an edge not yet
+// given to it, as on the board).
+uint64_t sync_clock(void)
+{
+    if (!clock_held && !lockstep) {
+        uint64_t w = wall_us();
+        uint64_t ahead = plant_mark_us + HOST_SLICE_US;   // the plant's time plus one slice
+        uint64_t c = w < ahead ? w : ahead;
+        if (c > clock_us) {
+            clock_us = c;
+            fire_hall_edges();
+        }
+    }
+    return clock_us;
 }
 
 // One slice of plant time: the step timer (and in lockstep the Hall edges) over it, then the
@@ -229,7 +234,7 @@ int analogRead(uint8_t pin)
 uint32_t micros(void) { return (uint32_t)sync_clock(); }
 uint32_t millis(void) { return (uint32_t)(sync_clock() / 1000ULL); }
 uint32_t host_wall_millis(void) { return (uint32_t)(wall_us() / 1000ULL); }
-void noInterrupts(void) {}
+void noInterrupts(void) { sync_clock(); }   // edges due come before a critical section
 void interrupts(void) {}
 void attachInterrupt(uint8_t, void (*isr)(void), int) { hall_isr = isr; }
 uint8_t digitalPinToInterrupt(uint8_t pin) { return pin; }
@@ -309,10 +314,6 @@ int main(int argc, char **argv)
     read_reading();
     setup();
     for (;;) {
-        if (!lockstep) {
-            sync_clock();
-            fire_hall_edges();
-        }
         loop();
         if (!lockstep) {
             uint64_t now = sync_clock(), wall = wall_us();
