@@ -217,3 +217,23 @@ def test_a_bad_option_is_one_line_and_leaves_nothing(argv: list[str], says: str,
     err = capsys.readouterr().err.strip()
     assert says in err and "\n" not in err
     assert not out.exists()
+
+
+def test_the_switch_interval_is_the_consoles_while_any_steps_and_restored_after() -> None:
+    import sys
+
+    from ccpp_cosim.console.session import SWITCH_INTERVAL, _SwitchInterval
+
+    outside = sys.getswitchinterval()
+    sys.setswitchinterval(0.004)
+    try:
+        switch = _SwitchInterval()
+        switch.enter()
+        switch.enter()
+        assert sys.getswitchinterval() == pytest.approx(SWITCH_INTERVAL)
+        switch.leave()  # one console still steps
+        assert sys.getswitchinterval() == pytest.approx(SWITCH_INTERVAL)
+        switch.leave()
+        assert sys.getswitchinterval() == pytest.approx(0.004)
+    finally:
+        sys.setswitchinterval(outside)

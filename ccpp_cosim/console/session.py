@@ -65,6 +65,34 @@ REANCHOR_LATENESS = 0.25
 SWITCH_INTERVAL = 2e-4    # s, the interpreter's thread switch interval while a console runs
 
 
+class _SwitchInterval:
+    """The interpreter's switch interval at :data:`SWITCH_INTERVAL` while any console steps,
+    the one before it restored when the last ends. The page's server shares the interpreter:
+    at Python's default (5 ms) a stepping thread woken at its deadline could wait that long
+    for the interpreter lock, longer than a 2 ms step."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._running = 0
+        self._before = 0.0
+
+    def enter(self) -> None:
+        with self._lock:
+            if not self._running:
+                self._before = sys.getswitchinterval()
+            self._running += 1
+            sys.setswitchinterval(SWITCH_INTERVAL)
+
+    def leave(self) -> None:
+        with self._lock:
+            self._running -= 1
+            if not self._running:
+                sys.setswitchinterval(self._before)
+
+
+_SWITCH = _SwitchInterval()
+
+
 def check_system(system: SystemSpec) -> None:
     """ValueError (one line) unless the system has the controller the console drives."""
     if CONTROLLER not in {c.name for c in system.components}:
@@ -271,10 +299,7 @@ class ConsoleSession:
     # ------------------------------------------------------------------ the stepping thread
 
     def start(self) -> None:
-        # The page's server shares the interpreter: at Python's default switch interval (5 ms)
-        # a stepping thread woken at its deadline could wait that long for the interpreter
-        # lock, longer than a 2 ms step.
-        sys.setswitchinterval(SWITCH_INTERVAL)
+        _SWITCH.enter()
         self._thread = threading.Thread(target=self._run, name="console-stepping", daemon=True)
         self._thread.start()
 
@@ -287,7 +312,10 @@ class ConsoleSession:
         except BaseException as error:  # noqa: BLE001 - shown on the page and by the command
             self.error = error
         finally:
-            self._finish()
+            try:
+                self._finish()
+            finally:
+                _SWITCH.leave()
 
     def _sample(self, t: float) -> None:
         buses = self.simulation.buses
