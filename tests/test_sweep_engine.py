@@ -248,7 +248,7 @@ def test_a_joining_worker_compiles_the_kernels_before_its_first_run(client: obje
                         "figures": {"rpm": {"signal": "bldc.speed_rpm", "kind": "final"}}},
                        system=system.with_changes(stop_time=25 * system.step))
     cluster = client.cluster
-    name = workers.warm_up(client, spec.system, spec.mode)
+    name = workers.send_system(client, spec.system, spec.mode, spec.figures)
     present = set(client.nthreads())
     try:
         cluster.scale(len(present) + 1)
@@ -258,9 +258,8 @@ def test_a_joining_worker_compiles_the_kernels_before_its_first_run(client: obje
         assert {kernel: compiled.get(kernel, 0) > 0 for kernel in STEP_KERNELS} == dict.fromkeys(
             STEP_KERNELS, True)
         case = spec.runs()[0]
-        row = client.submit(workers.run_on_worker, spec.system, case.values, case.run_id,
-                            spec.mode, spec.figures, "none", workers=[joined],
-                            allow_other_workers=False, pure=False).result()
+        row = client.submit(workers.run_on_worker, name, case.values, case.run_id, "none",
+                            workers=[joined], allow_other_workers=False, pure=False).result()
         assert row["status"] == "ok", row["message"]
         assert row["steps"] == 25
         assert client.run(_compiled_kernels, workers=[joined])[joined] == compiled

@@ -333,9 +333,10 @@ def _lost_run(case: Case, future: Any) -> dict[str, Any]:
 
 
 def _prepare_workers(client: Any, spec: SweepSpec, fmu_dir: Path | None,
-                     plugins: list[str]) -> SystemSpec:
-    """FMUs shipped, what the workers must see checked on each, workers warmed; returns the
-    system to send with every run; the plugins registered are appended to ``plugins``."""
+                     plugins: list[str]) -> str:
+    """FMUs shipped, what the workers must see checked on each, the system sent and workers
+    warmed; returns the name every run gives for the system; the plugins registered are
+    appended to ``plugins``."""
     from ccpp_cosim.sweep import workers
 
     system, shipped = workers.ship_fmus(client, spec.system, spec.mode, fmu_dir)
@@ -343,8 +344,8 @@ def _prepare_workers(client: Any, spec: SweepSpec, fmu_dir: Path | None,
     problem = workers.check_workers(client, workers.needed_on_workers(system, spec.mode))
     if problem is not None:
         raise SweepFileError(spec.path, "system", problem)
-    plugins.append(workers.warm_up(client, system, spec.mode))
-    return system
+    plugins.append(workers.send_system(client, system, spec.mode, spec.figures))
+    return plugins[-1]
 
 
 _INTERRUPT_CHECK_S = 0.1  # how long a wait for the next finished run goes without a Ctrl-C check
@@ -377,15 +378,17 @@ def _submit_all(client: Any, spec: SweepSpec, todo: list[Case], out_dir: Path,
         withdraw(client, plugins)
 
 
-def _stream(client: Any, spec: SweepSpec, system: SystemSpec, todo: list[Case], out_dir: Path,
+def _stream(client: Any, spec: SweepSpec, system: str, todo: list[Case], out_dir: Path,
             table: ResultTable, ran_ids: list[str], keep: Keep, progress: bool,
             start: float) -> int:
     from distributed import as_completed
 
     from ccpp_cosim.sweep.workers import run_on_worker, write_run_folder
 
-    # The system goes with every task rather than scattered once: a scattered copy dies with
-    # the workers that hold it (a run that crashes two workers would cancel every run after it).
+    # ``system`` names the worker plugin that holds the system: the scheduler keeps it for
+    # every worker, present or joining (a scattered copy would die with the workers that hold
+    # it: a run that crashes two workers would cancel every run after it), and a task carries
+    # only its values.
     batch = uuid.uuid4().hex[:8]  # task keys unique to this call, on a shared scheduler too
     upcoming = iter(todo)
     in_flight: dict[Any, Case] = {}
@@ -397,9 +400,8 @@ def _stream(client: Any, spec: SweepSpec, system: SystemSpec, todo: list[Case], 
             case = next(upcoming, None)
             if case is None:
                 return
-            future = client.submit(run_on_worker, system, case.values, case.run_id, spec.mode,
-                                   spec.figures, keep, key=f"run-{case.run_id}-{batch}",
-                                   pure=False)
+            future = client.submit(run_on_worker, system, case.values, case.run_id, keep,
+                                   key=f"run-{case.run_id}-{batch}", pure=False)
             in_flight[future] = case
             finished.add(future)
 

@@ -10,9 +10,13 @@
 - **Run folders travel back.** A run writes into the worker's own directory; the folders to
   keep come back with the run's row (file name → bytes) and are written by the client under
   ``OUT/runs/<run_id>/``; nothing is left on a worker's disk.
-- **Warm workers.** A plugin runs one step of the sweep's system on each worker when it
-  joins, so numba kernels are compiled (or loaded from the worker's cache) and FMUs unpacked
-  before the first run, not inside it.
+- **The system travels once.** The sweep's system goes to the cluster in a worker plugin
+  (which the scheduler keeps and gives to every worker that joins); each run's task names the
+  plugin and carries only its values, so neither the scheduler nor the client holds a copy of
+  the system per run (Dask keeps its last 1000 messages per connection for debugging).
+- **Warm workers.** That plugin runs one step of the system on each worker when it joins, so
+  numba kernels are compiled (or loaded from the worker's cache) and FMUs unpacked before the
+  first run, not inside it.
 """
 
 from __future__ import annotations
@@ -22,7 +26,6 @@ import hashlib
 import importlib
 import os
 import shutil
-import tempfile
 import threading
 from pathlib import Path
 from typing import Any
@@ -35,16 +38,6 @@ from ccpp_cosim.master.spec import Scalar, SystemSpec
 SHIPPED = "shipped-fmu:"
 _SHIPPED_FOLDER = "ccpp-shipped-fmus"
 _RUNS_FOLDER = "ccpp-runs"
-
-
-def _local_directory() -> str:
-    """This worker's own directory (a plain process: the temp dir)."""
-    try:
-        from distributed import get_worker
-
-        return get_worker().local_directory
-    except (ImportError, ValueError):
-        return tempfile.gettempdir()
 
 
 # --- FMUs shipped once per sweep -----------------------------------------------------------
@@ -107,9 +100,10 @@ class ShippedFmus(WorkerPlugin):
             staging.write_bytes(data)
             os.replace(staging, target)
 
-def local_system(system: SystemSpec) -> SystemSpec:
-    """The system with its shipped FMUs named by their path on this worker."""
-    root = Path(_local_directory()) / _SHIPPED_FOLDER
+def local_system(system: SystemSpec, local_directory: Path) -> SystemSpec:
+    """The system with its shipped FMUs named by their path on the worker whose own folder is
+    ``local_directory``."""
+    root = local_directory / _SHIPPED_FOLDER
     components = tuple(
         dataclasses.replace(spec, fmu=str(root / spec.fmu[len(SHIPPED):]))
         if spec.fmu is not None and spec.fmu.startswith(SHIPPED) else spec
@@ -162,17 +156,24 @@ def check_workers(client: Any, needs: list[tuple[str, str]]) -> str | None:
 
 # --- one run on a worker --------------------------------------------------------------------
 
-def run_on_worker(system: SystemSpec, values: dict[str, Scalar], run_id: str, mode: str,
-                  figures: tuple[Any, ...], keep: str) -> dict[str, Any]:
-    """One run in this worker's own directory; the folder, if kept, comes back in the row
-    (``_files``: path relative to the run folder → bytes) and is removed here."""
+def run_on_worker(sweep: str, values: dict[str, Scalar], run_id: str,
+                  keep: str) -> dict[str, Any]:
+    """One run of the sweep whose system is the worker plugin named ``sweep``
+    (:func:`send_system`), in this worker's own directory; the folder, if kept, comes back in
+    the row (``_files``: path relative to the run folder → bytes) and is removed here."""
+    from distributed import get_worker
+
     from ccpp_cosim.sweep.engine import execute_run
 
-    folder = Path(_local_directory()) / _RUNS_FOLDER / run_id
+    worker = get_worker()
+    plugin = worker.plugins.get(sweep)
+    if not isinstance(plugin, SweepSystem):
+        raise LookupError(f"worker {worker.address} has no system of sweep {sweep} (withdrawn?)")
+    folder = Path(worker.local_directory) / _RUNS_FOLDER / run_id
     shutil.rmtree(folder, ignore_errors=True)  # a half run of a worker killed before
     try:
-        row = execute_run(local_system(system), values, run_id, mode, figures, str(folder),
-                          None, keep, warm=True)  # type: ignore[arg-type]
+        row = execute_run(plugin.local, values, run_id, plugin.mode, plugin.figures,
+                          str(folder), None, keep, warm=True)  # type: ignore[arg-type]
         if folder.is_dir():
             row["_files"] = {str(p.relative_to(folder)): p.read_bytes()
                              for p in sorted(folder.rglob("*")) if p.is_file()}
@@ -222,24 +223,27 @@ def write_run_folder(folder: Path, files: dict[str, bytes]) -> None:
         target.write_bytes(data)
 
 
-# --- warm-up ------------------------------------------------------------------------------
+# --- the system, once per sweep, and the warm-up --------------------------------------------
 
-class WarmUp(WorkerPlugin):
-    """Worker plugin: one communication step of the sweep's system when a worker joins, so
-    that kernels are compiled and FMUs unpacked before its first run. A failure here is left
-    to the runs, which report it in their rows."""
+class SweepSystem(WorkerPlugin):
+    """Worker plugin: the sweep's system, mode and figures, which every run on the worker uses
+    (its task names the plugin); on setup, when a worker joins, one communication step of the
+    system, so that kernels are compiled and FMUs unpacked before its first run. A failure of
+    that step is left to the runs, which report it in their rows."""
 
     idempotent = True
 
-    def __init__(self, system: SystemSpec, mode: str) -> None:
+    def __init__(self, system: SystemSpec, mode: str, figures: tuple[Any, ...]) -> None:
         self.system = system
         self.mode = mode
+        self.figures = figures
+        self.local = system
 
     def setup(self, worker: Any) -> None:
         from ccpp_cosim.master.runner import Simulation
 
-        system = local_system(self.system)
-        short = system.with_changes(stop_time=system.start_time + system.step)
+        self.local = local_system(self.system, Path(worker.local_directory))
+        short = self.local.with_changes(stop_time=self.local.start_time + self.local.step)
         folder = Path(worker.local_directory) / _RUNS_FOLDER / "warm-up"
         try:
             simulation = Simulation(short, mode=self.mode)  # type: ignore[arg-type]
@@ -249,10 +253,13 @@ class WarmUp(WorkerPlugin):
         finally:
             shutil.rmtree(folder, ignore_errors=True)
 
-def warm_up(client: Any, system: SystemSpec, mode: str) -> str:
-    """Warm every worker, present or joining, for this system; returns the plugin's name."""
-    name = f"ccpp-cosim-warm-{hashlib.sha256(repr((system, mode)).encode()).hexdigest()[:12]}"
-    client.register_plugin(WarmUp(system, mode), name=name)
+
+def send_system(client: Any, system: SystemSpec, mode: str, figures: tuple[Any, ...]) -> str:
+    """The sweep's system to every worker, present or joining, which it warms; returns the
+    plugin's name, which each run's task gives instead of the system."""
+    key = hashlib.sha256(repr((system, mode, figures)).encode()).hexdigest()[:12]
+    name = f"ccpp-cosim-sweep-{key}"
+    client.register_plugin(SweepSystem(system, mode, figures), name=name)
     return name
 
 
