@@ -69,44 +69,62 @@ EXCHANGE = ("Component.bind,Component.set_values,Component.check_finite,"
             "FmuComponent.read_outputs,FmuComponent.do_step,FmuComponent._write_strings,"
             "FmuComponent._read_strings")
 
+# Each package's tests: its pins and the tests that killed its survivors first (quick,
+# targeted), the property tests last (they take longest).
+LINKAGE_TESTS = ("tests/test_pins_linkage.py", "tests/test_linkage_mutants.py",
+                 "tests/test_linkage.py", "tests/test_linkage_model.py",
+                 "tests/test_properties_linkage.py")
+BLDC_TESTS = ("tests/test_pins_bldc.py", "tests/test_bldc_mutants.py", "tests/test_bldc.py",
+              "tests/test_properties_bldc.py")
+PROPELLER_TESTS = ("tests/test_pins_propeller.py", "tests/test_propeller_mutants.py",
+                   "tests/test_propeller_kernel.py", "tests/test_propeller.py",
+                   "tests/test_propeller_model.py", "tests/test_propeller_speedup.py",
+                   "tests/test_properties_propeller.py")
+MASTER_TESTS = ("tests/test_pins_master.py", "tests/test_master_mutants.py", "tests/test_master.py",
+                "tests/test_properties_master.py", "tests/test_master_edges.py")
+CONTROLLER_TESTS = ("tests/test_pins_controller.py", "tests/test_controller_mutants.py",
+                    "tests/test_controller_pid.py", "tests/test_controller_speed.py",
+                    "tests/test_controller_pitch.py", "tests/test_controller_samples.py")
+
 PACKAGES: dict[str, Package] = {
     "linkage": Package(
         modules=tuple(f"ccpp_cosim/linkage/{name}.py" for name in (
             "polynomial", "kinematics", "blades", "actuator", "feedback", "settings", "stepping")),
-        tests=("tests/test_pins_linkage.py", "tests/test_linkage.py", "tests/test_linkage_model.py",
-               "tests/test_properties_linkage.py"),
-        sample=60),
+        tests=LINKAGE_TESTS, sample=60),
     "bldc": Package(
         modules=tuple(f"ccpp_cosim/bldc/{name}.py" for name in (
             "amplifier", "average", "commutation", "first_order", "hall", "layout", "mechanics",
             "motor", "parameters", "phases", "step", "switching")),
-        tests=("tests/test_pins_bldc.py", "tests/test_bldc.py", "tests/test_properties_bldc.py"),
-        sample=60),
+        tests=BLDC_TESTS, sample=60),
     "propeller": Package(
         modules=tuple(f"ccpp_cosim/propeller/{name}.py" for name in (
             "sections", "elements", "airfoil", "pitt_peters", "step_kernel")),
-        tests=("tests/test_pins_propeller.py", "tests/test_propeller_kernel.py",
-               "tests/test_propeller.py", "tests/test_propeller_model.py",
-               "tests/test_propeller_speedup.py", "tests/test_properties_propeller.py"),
-        sample=50),
+        tests=PROPELLER_TESTS, sample=50),
     "master": Package(
         modules=("ccpp_cosim/master/graph.py", "ccpp_cosim/master/runner.py",
                  f"ccpp_cosim/master/components.py::{EXCHANGE}"),
-        tests=("tests/test_pins_master.py", "tests/test_master.py", "tests/test_properties_master.py",
-               "tests/test_master_edges.py"),
-        sample=80),
+        tests=MASTER_TESTS, sample=80),
     "controller": Package(
         modules=tuple(f"ccpp_cosim/controller/{name}.py" for name in (
             "pid", "speed_loop", "pitch_loop", "samples")),
-        tests=("tests/test_pins_controller.py", "tests/test_controller_pid.py",
-               "tests/test_controller_speed.py", "tests/test_controller_pitch.py",
-               "tests/test_controller_samples.py"),
-        sample=80),
+        tests=CONTROLLER_TESTS, sample=80),
     "protocol": Package(
         modules=("ccpp_cosim/hw/protocol.py",),
         tests=("tests/test_pins_protocol.py", "tests/test_hw_protocol.py", "tests/test_properties_protocol.py"),
         sample=120,
         exclude_operators=(r"core/RemoveDecorator$",)),
+    # Issue #19's one-call steps alone (their packages' tests), to sample the rewrite apart
+    # from the modules it left unchanged.
+    "linkage-step": Package(modules=("ccpp_cosim/linkage/stepping.py",), tests=LINKAGE_TESTS,
+                            sample=25),
+    "bldc-step": Package(modules=("ccpp_cosim/bldc/step.py",), tests=BLDC_TESTS, sample=25),
+    "propeller-step": Package(modules=("ccpp_cosim/propeller/step_kernel.py",),
+                              tests=PROPELLER_TESTS, sample=25),
+    "controller-step": Package(modules=("ccpp_cosim/controller/samples.py",),
+                               tests=CONTROLLER_TESTS, sample=25),
+    "master-step": Package(
+        modules=("ccpp_cosim/master/native_step.py", "ccpp_cosim/master/finite.py"),
+        tests=(*MASTER_TESTS, "tests/test_master_stepper.py"), sample=25),
 }
 
 

@@ -36,9 +36,9 @@ def _copy_working_files(destination: Path, pattern: str = ".") -> None:
 def copy_repository(destination: Path, commit: str | None = None,
                     pins_from_working_tree: bool = False) -> None:
     """A fresh copy of the working tree, or of a commit's tree (``commit``), optionally with the
-    working tree's pins ``tests/test_pins_*.py`` over the commit's (the tests a survivor review
-    adds; the rest of the suite may need newer code than the commit's). The copy is what gets
-    changed, never the working tree."""
+    working tree's pins ``tests/test_pins_*.py`` and ``tests/test_*_mutants.py`` over the
+    commit's (the tests a survivor review adds; the rest of the suite may need newer code than
+    the commit's). The copy is what gets changed, never the working tree."""
     if destination.exists():
         shutil.rmtree(destination)
     destination.mkdir(parents=True)
@@ -52,4 +52,5 @@ def copy_repository(destination: Path, commit: str | None = None,
     with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
         tar.extractall(destination, filter="data")
     if pins_from_working_tree:
-        _copy_working_files(destination, "tests/test_pins_*.py")
+        for pattern in ("tests/test_pins_*.py", "tests/test_*_mutants.py"):
+            _copy_working_files(destination, pattern)
