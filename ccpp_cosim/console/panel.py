@@ -28,8 +28,8 @@ import numpy as np
 from bokeh.document import Document
 from bokeh.events import DocumentReady, Tap
 from bokeh.layouts import column, row
-from bokeh.models import (Button, ColumnDataSource, CustomJS, Div, RadioButtonGroup, Select,
-                          Slider, Spinner, TextInput, Toggle)
+from bokeh.models import (Button, ColumnDataSource, CustomJS, Div, RadioButtonGroup, Range1d,
+                          Select, Slider, Spinner, TextInput, Toggle)
 from bokeh.plotting import figure
 
 from ccpp_cosim.console.access import HEARTBEAT_PERIOD
@@ -70,8 +70,13 @@ document.addEventListener('keydown', (e) => {
 # the larger part of the page's time at 20 refreshes a second).
 _READOUT_JS = """
 const data = readout.data
+const views = window.__ccpp_display_views ??= new Map()   // finding a view walks them all
 for (let k = 0; k < displays.length; k++) {
-  const view = Bokeh.index.find_one(displays[k])
+  let view = views.get(displays[k].id)
+  if (view == null || !view.el.isConnected) {
+    view = Bokeh.index.find_one(displays[k])
+    views.set(displays[k].id, view)
+  }
   const text = data[names[k]][0]
   if (view != null && view.markup_el != null && view.markup_el.innerHTML !== text)
     view.markup_el.innerHTML = text
@@ -95,6 +100,31 @@ def _key(signals: list[str], width: int) -> Div:
                f'{"- -" if _is_demand(s) else "—"} {s.split(".")[1]}</span>'
                for k, s in enumerate(signals))
     return Div(text=" &nbsp;".join(entries), width=width, height=_KEY_HEIGHT, styles=_KEY_STYLE)
+
+# On each stream: acknowledge it (the server sends at most IN_FLIGHT ahead) and set the time
+# plots' ranges: the span of the samples kept, each plot's values with a margin.
+_STREAMED_JS = """
+const data = source.data
+const t = data.t
+const n = t.length
+if (n == 0) return
+drawn.value = String(data.refresh[n - 1])
+time_range.setv({start: t[0], end: Math.max(t[n - 1], t[0] + 1e-3)})
+for (let k = 0; k < value_ranges.length; k++) {
+  let low = Infinity, high = -Infinity
+  for (const name of columns[k]) {
+    const values = data[name]
+    for (let i = 0; i < n; i++) {
+      const v = values[i]
+      if (v < low) low = v
+      if (v > high) high = v
+    }
+  }
+  if (!(low <= high)) { low = -1; high = 1 }
+  const margin = high > low ? 0.05 * (high - low) : Math.max(1e-3, 0.05 * Math.abs(high))
+  value_ranges[k].setv({start: low - margin, end: high + margin})
+}
+"""
 
 
 def _reached(l_measured: tuple[float, float, float]) -> tuple[float, ...] | None:
@@ -365,14 +395,17 @@ class Panel:
                                         **{s: [] for s in self.plotted}})
         self._streamed = ["t", *self.plotted]
         self._streamed_columns = [0] + [2 + self.session.signals.index(s) for s in self.plotted]
-        self.source.js_on_change("streaming", CustomJS(
-            args={"drawn": self.drawn, "source": self.source},
-            code="const r = source.data.refresh; drawn.value = String(r[r.length - 1])"))
-        figures, keys = [], []
-        for title, wanted in panels:
+        # The time plots' ranges are set by the page as the samples arrive (the span they
+        # cover, and each plot's values): Bokeh's auto ranges change during the paint and so
+        # paint every plot a second time.
+        time_range = Range1d(0.0, 1.0, syncable=False)
+        value_ranges = [Range1d(-1.0, 1.0, syncable=False) for _ in panels]
+        figures, keys, plotted_per_panel = [], [], []
+        for (title, wanted), value_range in zip(panels, value_ranges):
             present = [s for s in wanted if s in signals]
-            plot = figure(height=190, width=420, title=title, tools="xpan,xwheel_zoom,reset",
-                          toolbar_location=None, output_backend="canvas",
+            plotted_per_panel.append(present)
+            plot = figure(height=190, width=420, title=title, tools="", toolbar_location=None,
+                          x_range=time_range, y_range=value_range, output_backend="canvas",
                           name=f"plot_{len(figures)}")
             for k, signal in enumerate(present):
                 plot.line("t", signal, source=self.source, color=_COLORS[k % len(_COLORS)],
@@ -397,11 +430,13 @@ class Panel:
                         width=polar.width, height=_KEY_HEIGHT, styles=_KEY_STYLE))
         self.rig = Div(text="", name="rig", width=1250, height=20,
                        styles={"font-family": "monospace"})
-        for plot in figures:
-            # The page computes the auto ranges as the data come in; sent back to the server
-            # they were 110 patches a second, each answered, each taking the interpreter lock
-            # from the stepping thread.
-            plot.x_range.syncable = plot.y_range.syncable = False
+        # Ranges the page changes are not sent back to the server: they were 110 patches a
+        # second, each answered, each taking the interpreter lock from the stepping thread.
+        polar.x_range.syncable = polar.y_range.syncable = False
+        self.source.js_on_change("streaming", CustomJS(
+            args={"drawn": self.drawn, "source": self.source, "time_range": time_range,
+                  "value_ranges": value_ranges, "columns": plotted_per_panel},
+            code=_STREAMED_JS))
         cells = [column(plot, key) for plot, key in zip(figures, keys)]
         return column(row(*cells[0:3]), row(*cells[3:6]), self.rig)
 
