@@ -269,11 +269,25 @@ def _mark_interrupted(out_dir: Path) -> None:
         manifest.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
 
-#: Settings of a local cluster's workers that take the interpreter lock from the run: the
+#: Settings of a local cluster that keep Dask's own housekeeping from taking the interpreter
+#: lock from a run. A worker's event loop runs in a thread of the process that steps the run;
+#: whenever it wakes it waits for the lock (up to the 5 ms switch interval), then forces the
+#: run to hand it over, and it hands it back at each system call it makes. Off: the
 #: statistical profiler (samples every thread's stack each 10 ms), the GIL-contention monitor
-#: (each 1 ms, when gilknocker is installed).
+#: (each 1 ms, when gilknocker is installed), the worker's spill and pause checks of its own
+#: memory (each 100 ms; a sweep keeps no data on workers: each result is taken and released
+#: at once. The nanny, a process of its own, still ends a worker past 95 % of its memory).
+#: Slower: the event-loop health tick (20 ms -> 1 s; a loop blocked 3 s is still reported) and
+#: the system monitor (CPU, memory, disk and network counters, 0.5 s -> 5 s, a dozen reads
+#: of /proc each time). Heartbeats (every 0.5 s) are untouched: a run of minutes never looks
+#: like a dead worker.
 QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
-                 "distributed.admin.system-monitor.gil.enabled": False}
+                 "distributed.admin.system-monitor.gil.enabled": False,
+                 "distributed.worker.memory.spill": False,
+                 "distributed.worker.memory.target": False,
+                 "distributed.worker.memory.pause": False,
+                 "distributed.admin.tick.interval": "1s",
+                 "distributed.admin.system-monitor.interval": "5s"}
 
 #: Runs in flight per worker thread: one, so that every worker holds only the run it computes.
 #: A worker killed by its run (a crash in native code) then takes no other run with it; with
@@ -285,8 +299,8 @@ WINDOW_PER_THREAD = 1
 
 class _Window:
     """The size of the submission window: the threads of the workers alive now, asked of the
-    scheduler at every submission (a worker restarting after a crash has none, so the runs
-    in flight never outnumber the threads that can compute them)."""
+    scheduler before every round of submissions (a worker restarting after a crash has none,
+    so the runs in flight never outnumber the threads that can compute them)."""
 
     def __init__(self, client: Any) -> None:
         self.client = client
@@ -396,7 +410,7 @@ def _stream(client: Any, spec: SweepSpec, system: str, todo: list[Case], out_dir
     window = _Window(client)
 
     def top_up() -> None:
-        while len(in_flight) < window():
+        for _ in range(window() - len(in_flight)):  # one question to the scheduler a top-up
             case = next(upcoming, None)
             if case is None:
                 return
