@@ -51,8 +51,18 @@ ROLLOVER = int(POINTS_PER_REFRESH * 1000 / REFRESH_MS * PLOT_SECONDS)  # points 
 SPEEDS = ("0.25", "0.5", "1", "2", "5", "10")
 
 # Escape or the space bar (outside text fields) is the emergency stop; the heartbeat tells the
-# console the page is alive.
+# console the page is alive. First: Bokeh (3.9) rewrites every renderer's position style sheet
+# at every paint, the same text mostly, and each rewrite makes the browser work out the page's
+# styles again at the renderer's next colour lookup (measured: 410 style recalculations a
+# second at 18 updates, 42 with a sheet left alone when its text is the same).
 _PAGE_JS = """
+const dom = Bokeh.require ? Bokeh.require("core/dom") : null
+const sheet = dom && dom.InlineStyleSheet ? dom.InlineStyleSheet.prototype : null
+if (sheet && !sheet.__ccpp_same_kept) {
+  const update = sheet._update
+  sheet._update = function (css) { if (this.el.textContent !== css) update.call(this, css) }
+  sheet.__ccpp_same_kept = true
+}
 setInterval(() => { heartbeat.value = String(Date.now()) }, period_ms)
 document.addEventListener('keydown', (e) => {
   const field = (e.composedPath()[0] || {}).tagName
