@@ -52,7 +52,8 @@ class Package:
     first, the property tests, which take longest, last).
 
     ``modules`` entries are a path, or ``path::name,name`` to mutate only those functions,
-    methods (``Class.method``) or classes of the file.
+    methods (``Class.method``) or classes of the file; ``tests`` entries a file or a pytest
+    node id (``path::test``).
     """
 
     modules: tuple[str, ...]
@@ -79,6 +80,8 @@ BLDC_TESTS = ("tests/test_pins_bldc.py", "tests/test_bldc_mutants.py", "tests/te
 PROPELLER_TESTS = ("tests/test_pins_propeller.py", "tests/test_propeller_mutants.py",
                    "tests/test_propeller_kernel.py", "tests/test_propeller.py",
                    "tests/test_propeller_model.py", "tests/test_propeller_speedup.py",
+                   "tests/test_perf_equivalence.py::"
+                   "test_opt_in_resolve_tolerance_reuses_the_solution_within_its_error_bound",
                    "tests/test_properties_propeller.py")
 MASTER_TESTS = ("tests/test_pins_master.py", "tests/test_master_mutants.py", "tests/test_master.py",
                 "tests/test_properties_master.py", "tests/test_master_edges.py")
@@ -196,7 +199,7 @@ def source_hash(root: Path, paths: list[str]) -> str:
 
 
 def test_command(package: Package, root: Path) -> str:
-    tests = [test for test in package.tests if (root / test).is_file()]
+    tests = [test for test in package.tests if (root / test.partition("::")[0]).is_file()]
     if not tests:
         raise MutationRunError(f"none of the tests {', '.join(package.tests)} exists")
     return shlex.join([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
@@ -302,7 +305,8 @@ def run_package(name: str, package: Package, args: argparse.Namespace, out: Path
         source = meta.get("source", "working tree")
         if source != "working tree":
             # the session's own source, with the working tree's pins (the tests a review adds)
-            say(f"[{name}] copying the session's {source} with the working tree's tests/test_pins_*.py")
+            say(f"[{name}] copying the session's {source} with the working tree's "
+                "tests/test_pins_*.py and tests/test_*_mutants.py")
             copy_repository(root, source, pins_from_working_tree=True)
             command = test_command(package, root)
         now = source_hash(root, list(module_selection(package, root)))

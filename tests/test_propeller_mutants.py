@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from ccpp_cosim.propeller import step_kernel
 from ccpp_cosim.propeller.model import LOAD_NAMES, MAX_SUBSTEPS, Propeller
@@ -76,3 +77,38 @@ def test_steady_inflow_is_solved_again_only_when_an_input_moves() -> None:
     assert state[step_kernel.S_EVALUATIONS] > first
     assert model.thrust_mean > held[0]
 
+
+
+def test_without_cyclic_a_steady_solve_is_one_revolution_average() -> None:
+    """An axisymmetric operating point has no inflow harmonics to solve for: its steady
+    solution is the momentum balance and one revolution average (the shortcut taken only for
+    cyclic2 = -1 rad survived: the harmonic solve finds the zero harmonics too, with more
+    evaluations)."""
+    model = started(omega=45.0, collective=15.0)
+    state = model._arrays[6]
+    assert state[step_kernel.S_EVALUATIONS] == 1
+    assert (model.v_induced_cos, model.v_induced_sin) == (0.0, 0.0)
+    model.cyclic1 = 4.0
+    model.step(0.0, 1e-3)
+    assert state[step_kernel.S_EVALUATIONS] > 2           # the harmonics' solve
+    assert model.v_induced_cos > 0.0
+
+
+@pytest.mark.parametrize("cyclic", [{"cyclic2": 5.0}, {"cyclic1": 4.0}])
+def test_a_negative_cyclic_is_the_positive_one_turned_half_a_revolution(cyclic: dict) -> None:
+    """Pitch θ(ψ) = θ0 + θ1c cos ψ + θ1s sin ψ with the cyclic negated is θ(ψ + π): the same
+    rotor turned half a revolution. Thrust, torque and power are the same; the in-plane force,
+    the hub moment and the inflow harmonics change sign. (The axisymmetric shortcut taken for
+    cyclic1 = 0 and any cyclic2 <= 0 survived: it drops a negative cyclic2.)"""
+    positive = started(omega=45.0, collective=15.0, **cyclic)
+    negative = started(omega=45.0, collective=15.0, **{k: -v for k, v in cyclic.items()})
+    scale = positive.thrust_mean
+    for name in ("thrust", "torque", "power"):
+        assert getattr(negative, f"{name}_mean") == pytest.approx(
+            getattr(positive, f"{name}_mean"), rel=1e-9)
+    for name in ("force_y", "force_z", "moment_y", "moment_z"):
+        assert getattr(negative, f"{name}_mean") == pytest.approx(
+            -getattr(positive, f"{name}_mean"), abs=1e-9 * scale)
+    assert max(abs(positive.force_y_mean), abs(positive.force_z_mean)) > 0.03 * scale
+    for name in ("v_induced_cos", "v_induced_sin"):
+        assert getattr(negative, name) == pytest.approx(-getattr(positive, name), abs=1e-12)
