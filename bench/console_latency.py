@@ -149,6 +149,7 @@ def without_page(out: Path, seconds: float) -> dict:
     time.sleep(seconds)
     pacing = window(before, session.pacer.report())
     finish(session, server)
+    pacing["priority"] = session.stepping_priority
     return pacing
 
 
@@ -251,9 +252,15 @@ def main() -> int:
     options.add_argument("--switch-interval", type=float, default=None, metavar="S",
                          help="the interpreter's switch interval while the console runs [s] "
                               f"(default: the console's, {console_session.SWITCH_INTERVAL:g})")
+    options.add_argument("--stepping-nice", default=None, metavar="N|off",
+                         help="the niceness the stepping thread asks for (default: the "
+                              f"console's, {console_session.STEPPING_NICE}; off: as started)")
     args = options.parse_args()
     if args.switch_interval is not None:
         console_session.SWITCH_INTERVAL = args.switch_interval
+    if args.stepping_nice is not None:
+        console_session.STEPPING_NICE = (None if args.stepping_nice == "off"
+                                         else int(args.stepping_nice))
     if (missing := chromium_available()) is not None:
         print(f"console_latency: no headless browser: {missing}", file=sys.stderr)
         return 1
@@ -273,7 +280,8 @@ def main() -> int:
     nice = "" if args.browser_nice is None else f", browser at nice {args.browser_nice}"
     print(f"default system, 2 ms step paced to real time, {args.seconds:g} s per case, "
           f"{args.rounds} rounds alternating{nice}, switch interval "
-          f"{1e3 * console_session.SWITCH_INTERVAL:g} ms")
+          f"{1e3 * console_session.SWITCH_INTERVAL:g} ms, stepping thread "
+          f"{plain[0]['priority']}")
     print(f"  without a page: overruns "
           + ", ".join(f"{100 * r['late_fraction']:.2f} % (load {r['load']:.1f})" for r in plain)
           + f" of {', '.join(str(r['steps']) for r in plain)} steps")

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import threading
 import time
@@ -63,6 +64,10 @@ CONSOLE_STOP_TIME = 1e7   # s: the run's stop time (the operator stops it)
 #: keeps its schedule (hw.pacing).
 REANCHOR_LATENESS = 0.25
 SWITCH_INTERVAL = 2e-4    # s, the interpreter's thread switch interval while a console runs
+#: Niceness the stepping thread asks for (Linux; allowed to root, with CAP_SYS_NICE, or by a
+#: nice limit, e.g. ``@operator - nice -10`` in /etc/security/limits.conf): a browser on the
+#: same machine then waits for the stepping thread, not the other way round. None: as started.
+STEPPING_NICE: int | None = -10
 
 
 class _SwitchInterval:
@@ -91,6 +96,17 @@ class _SwitchInterval:
 
 
 _SWITCH = _SwitchInterval()
+
+
+def _raise_priority() -> str:
+    """The calling thread at :data:`STEPPING_NICE` where the system allows it; what it got."""
+    if STEPPING_NICE is None or not sys.platform.startswith("linux"):
+        return "as started"
+    try:  # on Linux a thread's id names that thread alone
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), STEPPING_NICE)
+    except OSError as error:
+        return f"as started (nice {STEPPING_NICE} not allowed: {error.strerror})"
+    return f"nice {STEPPING_NICE}"
 
 
 def check_system(system: SystemSpec) -> None:
@@ -281,6 +297,7 @@ class ConsoleSession:
         self.pacer = ConsolePacer(self, speed, paused)
         self.step_applied: dict[int, float] = {}   # step → wall time its actions were applied
         self._thread: threading.Thread | None = None
+        self.stepping_priority = "not started"
         self.t = system.start_time
         self.step_index = 0
 
@@ -304,6 +321,7 @@ class ConsoleSession:
         self._thread.start()
 
     def _run(self) -> None:
+        self.stepping_priority = _raise_priority()
         try:
             self.result = self.simulation.run(self.out_dir, progress=False, pacer=self.pacer,
                                               on_step=self._sample)
@@ -428,6 +446,7 @@ class ConsoleSession:
             record["message"] = f"{self._stop_requested} at t = {end:.9g} s"
         record["console"] = {
             "hil": self.hil, "replay": "replay.toml", "end_time_s": end,
+            "stepping_priority": self.stepping_priority,
             "actions": [asdict(entry) for entry in self.log],
             "events": len(self.events),
         }
