@@ -128,6 +128,9 @@ PACKAGES: dict[str, Package] = {
     "master-step": Package(
         modules=("ccpp_cosim/master/native_step.py", "ccpp_cosim/master/finite.py"),
         tests=(*MASTER_TESTS, "tests/test_master_stepper.py"), sample=25),
+    "vehicle-step": Package(modules=("ccpp_cosim/vehicle/stepping.py",),
+                            tests=("tests/test_vehicle_mutants.py",
+                                   "tests/test_closed_loop_vehicle.py"), sample=20),
 }
 
 

@@ -21,16 +21,21 @@ def test_a_step_failing_in_a_jacobi_batch_names_that_fmu(
     The second or third FMU's doStep failing is named as the one-call-at-a-time path names it,
     at the same time, with the rows up to the step before."""
     data = _counter_chain(native_fmu, "jacobi", **{failing: {"fail_time": 0.3, "fail_status": 3}})
-    errors = []
-    for batched in (True, False):
-        with pytest.raises(SimulationError) as caught:
-            _run(data, tmp_path / str(batched), batched, monkeypatch)
-        errors.append(caught.value)
-        rows = read_results(tmp_path / str(batched) / "chain.csv")[0]
-        assert rows["time"][-1] == pytest.approx(0.3) and len(rows["time"]) == 31
-    assert str(errors[0]) == str(errors[1])
-    assert errors[0].component == failing and errors[0].time == pytest.approx(0.3)
-    assert "doStep returned Error" in str(errors[0])
+    batched = _failed_run(data, tmp_path / "batched", True, monkeypatch)
+    single = _failed_run(data, tmp_path / "single", False, monkeypatch)
+    assert str(batched) == str(single) and "doStep returned Error" in str(batched)
+    assert batched.component == failing and batched.time == pytest.approx(0.3)
+    assert read_results(tmp_path / "batched" / "chain.csv")[0]["time"][-1] == pytest.approx(0.3)
+    assert ((tmp_path / "batched" / "chain.csv").read_bytes()
+            == (tmp_path / "single" / "chain.csv").read_bytes())
+
+
+def _failed_run(data: dict, out: Path, batched: bool,
+                monkeypatch: pytest.MonkeyPatch) -> SimulationError:
+    """The error a run of ``data`` that must fail ends in."""
+    with pytest.raises(SimulationError) as caught:
+        _run(data, out, batched, monkeypatch)
+    return caught.value
 
 
 def test_a_compiler_that_fails_is_named_with_its_last_line(
