@@ -18,8 +18,11 @@ jobs share the cores and make wall-time ratios meaningless. Prints runs/s and ru
 the 2-vs-1-worker speed-up (target ≥ 1.8× on two cores), the per-run overhead of Dask against
 the serial run, and the time of one run measured inside a (warm) worker against the same run in
 a plain loop (median of the rows' ``wall_time_s``; target ≤ 5 %).
+``--dask-defaults`` adds a fifth way, a 1-worker cluster whose workers keep Dask's default
+settings but the profiler's (the local cluster before commit 898f9a1): the effect of
+``QUIET_WORKERS`` measured side by side.
 Usage: python bench/sweep_scaling.py [--runs 16] [--steps 10000] [--mode in-process|fmu]
-       [--repeat 3]
+       [--repeat 3] [--system lag-chain|ccpp] [--dask-defaults]
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import shutil
 import statistics
 import tempfile
 import time
+from unittest import mock
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -41,6 +45,7 @@ import psutil
 from ccpp_cosim import systems
 from ccpp_cosim.master import load_system
 from ccpp_cosim.sweep import SweepSpec, parse_sweep, run_sweep
+from ccpp_cosim.sweep import engine
 from ccpp_cosim.sweep.engine import check_sweep, dask_client, execute_run
 
 
@@ -129,10 +134,22 @@ def plain_processes(spec: SweepSpec, out: Path, pool: ProcessPoolExecutor, key: 
     return time.perf_counter() - start
 
 
-def started(workers: int) -> tuple[contextlib.AbstractContextManager, object, float]:
+#: The local cluster's worker settings before QUIET_WORKERS had more than the profiler and the
+#: GIL monitor off (commit 0b8f450): Dask's defaults otherwise.
+BEFORE = {"distributed.worker.profile.enabled": False,
+          "distributed.admin.system-monitor.gil.enabled": False}
+
+
+def started(workers: int, settings: dict[str, object] | None = None
+            ) -> tuple[contextlib.AbstractContextManager, object, float]:
+    """A local cluster of the sweep (its workers with ``settings`` in place of QUIET_WORKERS),
+    warm; (its context manager, client, start-up time [s])."""
     start = time.perf_counter()
-    manager = dask_client(n_workers=workers)
-    client = manager.__enter__()
+    chosen = (mock.patch.dict(engine.QUIET_WORKERS, settings, clear=True)
+              if settings is not None else contextlib.nullcontext())
+    with chosen:  # read when the cluster starts its workers
+        manager = dask_client(n_workers=workers)
+        client = manager.__enter__()
     client.run(_warm, 0)
     return manager, client, time.perf_counter() - start
 
@@ -146,6 +163,9 @@ def main() -> None:
                              "--system ccpp --steps 500 for 1 s a run)")
     parser.add_argument("--mode", choices=("in-process", "fmu"), default="in-process")
     parser.add_argument("--repeat", type=int, default=3, help="best of this many sweeps")
+    parser.add_argument("--dask-defaults", action="store_true",
+                        help="also a 1-worker cluster with Dask's default worker settings but "
+                             "the profiler (the settings before commit 898f9a1), side by side")
     args = parser.parse_args()
 
     spec = make_spec(args.runs, args.steps, args.mode, args.system)
@@ -153,31 +173,45 @@ def main() -> None:
     check_sweep(spec)  # builds the FMUs once (fmu mode), outside every clock
     work = Path(tempfile.mkdtemp(prefix="sweep_scaling_"))
     try:
-        # Both clusters stay up (idle workers cost nothing) and the three ways alternate round
-        # by round, so that a change in the machine's load hits all three alike.
+        # The clusters stay up (idle workers cost little) and the ways alternate round by
+        # round, so that a change in the machine's load hits all of them alike.
         manager_one, one_worker, start_one = started(1)
         try:
             manager_two, two_workers, start_two = started(2)
             try:
-                walls: dict[str, list[float]] = {"serial": [], "one": [], "two": [], "pool": []}
-                cpus: dict[str, list[float]] = {key: [] for key in walls}
-                spawn = multiprocessing.get_context("spawn")
-                with ProcessPoolExecutor(2, mp_context=spawn) as pool, \
-                        ProcessPoolExecutor(1, mp_context=spawn) as single:
-                    list(pool.map(_warm, range(2)))
-                    list(single.map(_warm, range(1)))
-                    for k in range(args.repeat):
-                        ways = {
-                            "serial": lambda: plain_processes(spec, work / f"serial-{k}", single,
-                                                              "serial"),
-                            "one": lambda: on_cluster(spec, work / f"one-{k}", one_worker, "one"),
-                            "two": lambda: on_cluster(spec, work / f"two-{k}", two_workers, "two"),
-                            "pool": lambda: plain_processes(spec, work / f"pool-{k}", pool, "pool"),
-                        }
-                        for key, way in ways.items():
-                            wall, cpu = timed(way)
-                            walls[key].append(wall)
-                            cpus[key].append(cpu)
+                with contextlib.ExitStack() as optional:
+                    defaults = None
+                    if args.dask_defaults:
+                        manager, defaults, _ = started(1, BEFORE)
+                        optional.push(manager.__exit__)
+                    walls: dict[str, list[float]] = {"serial": [], "one": [], "two": [],
+                                                     "pool": []}
+                    if defaults is not None:
+                        walls["dflt"] = []
+                    cpus: dict[str, list[float]] = {key: [] for key in walls}
+                    spawn = multiprocessing.get_context("spawn")
+                    with ProcessPoolExecutor(2, mp_context=spawn) as pool, \
+                            ProcessPoolExecutor(1, mp_context=spawn) as single:
+                        list(pool.map(_warm, range(2)))
+                        list(single.map(_warm, range(1)))
+                        for k in range(args.repeat):
+                            ways = {
+                                "serial": lambda: plain_processes(spec, work / f"serial-{k}",
+                                                                  single, "serial"),
+                                "one": lambda: on_cluster(spec, work / f"one-{k}", one_worker,
+                                                          "one"),
+                                "two": lambda: on_cluster(spec, work / f"two-{k}", two_workers,
+                                                          "two"),
+                                "pool": lambda: plain_processes(spec, work / f"pool-{k}", pool,
+                                                                "pool"),
+                            }
+                            if defaults is not None:
+                                ways["dflt"] = lambda: on_cluster(spec, work / f"dflt-{k}",
+                                                                  defaults, "dflt")
+                            for key, way in ways.items():
+                                wall, cpu = timed(way)
+                                walls[key].append(wall)
+                                cpus[key].append(cpu)
             finally:
                 manager_two.__exit__(None, None, None)
         finally:
@@ -213,11 +247,22 @@ def main() -> None:
     print(f"one run inside a worker (median of its own wall time): {inside_worker * 1e3:.1f} ms "
           f"against {inside_plain * 1e3:.1f} ms in a plain loop: "
           f"{(inside_worker / inside_plain - 1) * 100:+.1f} % (target <= 5 %)")
+    firsts = INSIDE["one"][::n]  # one worker runs a sweep's runs in its order
+    print(f"first run of each sweep on the worker (after the warm-up plugin): "
+          f"{statistics.median(firsts) * 1e3:.1f} ms (median of {len(firsts)}) against "
+          f"{inside_worker * 1e3:.1f} ms for all its runs")
     print(f"runs per minute: serial {60 * n / serial_time:.0f}, dask 1 worker {60 * n / one:.0f}, "
           f"dask 2 workers {60 * n / two:.0f}")
     print(f"CPU per run, dask 1 worker / serial: {cpu['one'] / cpu['serial']:.3f}x (per-run "
           f"overhead {(cpu['one'] / cpu['serial'] - 1) * 100:+.1f} %, target <= 5 %; the "
           f"steadier figure when other jobs share the cores)")
+    if "dflt" in walls:
+        before = statistics.median(INSIDE["dflt"])
+        print(f"with Dask's default worker settings (profiler off), 1 worker: one run inside "
+              f"{before * 1e3:.1f} ms ({(before / inside_plain - 1) * 100:+.1f} %), CPU per run "
+              f"{cpu['dflt'] / cpu['serial']:.3f}x serial "
+              f"({(cpu['dflt'] / cpu['serial'] - 1) * 100:+.1f} %), "
+              f"wall {min(walls['dflt']):.2f} s")
     print(f"CPU per run, dask 2 workers / serial: {cpu['two'] / cpu['serial']:.3f}x "
           f"(overhead {(cpu['two'] - cpu['serial']) / n * 1e3:+.1f} ms CPU per run, client, "
           f"scheduler and workers together)")
