@@ -64,9 +64,10 @@ CONSOLE_STOP_TIME = 1e7   # s: the run's stop time (the operator stops it)
 #: keeps its schedule (hw.pacing).
 REANCHOR_LATENESS = 0.25
 SWITCH_INTERVAL = 2e-4    # s, the interpreter's thread switch interval while a console runs
-#: Niceness the stepping thread asks for (Linux; allowed to root, with CAP_SYS_NICE, or by a
-#: nice limit, e.g. ``@operator - nice -10`` in /etc/security/limits.conf): a browser on the
-#: same machine then waits for the stepping thread, not the other way round. None: as started.
+#: Niceness the stepping thread asks for when paced at real time or slower (Linux; allowed to
+#: root, with CAP_SYS_NICE, or by a nice limit, e.g. ``@operator - nice -10`` in
+#: /etc/security/limits.conf): a browser on the same machine then waits for the stepping
+#: thread, not the other way round. None: as started.
 STEPPING_NICE: int | None = -10
 
 
@@ -98,15 +99,19 @@ class _SwitchInterval:
 _SWITCH = _SwitchInterval()
 
 
-def _raise_priority() -> str:
-    """The calling thread at :data:`STEPPING_NICE` where the system allows it; what it got."""
+def _stepping_priority(speed: float) -> str:
+    """The calling thread at :data:`STEPPING_NICE` where the system allows it while paced at
+    real time or slower (a faster simulation keeps a core busy: at a raised priority it would
+    starve the page), else at the process's own; what it got."""
     if STEPPING_NICE is None or not sys.platform.startswith("linux"):
         return "as started"
+    own = os.getpriority(os.PRIO_PROCESS, os.getpid())
+    wanted = STEPPING_NICE if speed <= 1.0 else own
     try:  # on Linux a thread's id names that thread alone
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), STEPPING_NICE)
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), wanted)
     except OSError as error:
-        return f"as started (nice {STEPPING_NICE} not allowed: {error.strerror})"
-    return f"nice {STEPPING_NICE}"
+        return f"nice {own} (nice {wanted} not allowed: {error.strerror})"
+    return f"nice {wanted}"
 
 
 def check_system(system: SystemSpec) -> None:
@@ -195,6 +200,7 @@ class ConsolePacer:
             done = self._segments.pop().pacer.report()
             self._done = (self._done[0] + done.steps, self._done[1] + done.late_steps,
                           max(self._done[2], done.worst_lateness))
+        self._session.stepping_priority = _stepping_priority(self.speed)
         pacer = WallClockPacer(t_start=t, speed=self.speed)
         pacer.start()
         self._segments.append(Segment(pacer, self.speed))
@@ -321,7 +327,6 @@ class ConsoleSession:
         self._thread.start()
 
     def _run(self) -> None:
-        self.stepping_priority = _raise_priority()
         try:
             self.result = self.simulation.run(self.out_dir, progress=False, pacer=self.pacer,
                                               on_step=self._sample)
