@@ -22,3 +22,22 @@ def test_a_vehicle_held_on_the_ground_rests_and_its_error_integrates_linearly() 
     assert (vehicle.z, vehicle.v_z, vehicle.a_z) == (0.0, 0.0, 0.0)
     assert vehicle.altitude_error == 2.0
     assert vehicle.iae == pytest.approx(2.0 * 0.5, rel=1e-9)
+
+
+def test_the_climb_ramp_takes_one_sample_per_step_for_thousands_of_steps() -> None:
+    """With the loop's sample time equal to the step, the command after the step from k dt is
+    the climb rate limit's ramp z_cmd = rate · k · dt (its sample at t = k dt), one sample per
+    step, for as long as the ramp lasts.
+    The sample instants were once summed (next += ts) with a guard of 1e-12 dt, smaller than
+    the summed round-off past about 1 s at dt = 1 ms: from step 1017 on, samples were taken a
+    step early, on the altitude one step older (found by the mutation review)."""
+    rate, dt = 0.5, 1e-3
+    vehicle = AltitudeVehicle(actuation=1, z_0=0.0, z_ref=10.0, climb_rate_limit=rate,
+                              sample_time=dt)
+    vehicle.initialize(0.0)
+    early = []
+    for k in range(3000):
+        vehicle.step(k * dt, dt)
+        if abs(vehicle.z_cmd - rate * k * dt) > 1e-9:
+            early.append(k)
+    assert early == []

@@ -41,6 +41,7 @@ from enum import IntEnum
 import numpy as np
 
 from ccpp_cosim.controller.pid import AntiWindup, DiscretePid, PidGains, PidSettings
+from ccpp_cosim.controller.samples import K_DONE, K_T0, K_TS, N_CLOCK
 from ccpp_cosim.model import Model, ModelError, boolean, integer, real, values_setter
 from ccpp_cosim.vehicle import stepping
 from ccpp_cosim.vehicle.thrust_map import RotorThrustMap
@@ -166,7 +167,8 @@ class AltitudeVehicle(Model):
         self._table = (np.ascontiguousarray(self._map.pitch, dtype=float),
                        np.ascontiguousarray(self._map.thrust, dtype=float))
         stepping.vehicle_sample(w, self._pid.state, self._pid.coefficients, *self._table)
-        w[stepping.W_NEXT_SAMPLE] = start_time + self.sample_time
+        clock = w[stepping.W_CLOCK:stepping.W_CLOCK + N_CLOCK]
+        clock[K_T0], clock[K_TS], clock[K_DONE] = start_time, self.sample_time, 1.0
         w[stepping.W_COLLECTIVE] = w[stepping.W_PITCH_CMD]
         w[stepping.W_ALTITUDE_ERROR] = w[stepping.W_Z_CMD] - w[stepping.W_Z]
         w[stepping.W_THRUST_TOTAL] = self.n_rotors * self.thrust

@@ -16,18 +16,20 @@ from numba import njit
 
 from ccpp_cosim import numba_cache  # noqa: F401  (kernel cache that survives FMU unpacking)
 from ccpp_cosim.controller.pid import pid_update
+from ccpp_cosim.controller.samples import K_DONE, N_CLOCK, pending_sample
 from ccpp_cosim.vehicle.heave import heave_step
 
 # parameters
 W_MASS, W_GRAVITY, W_DRAG, W_N_ROTORS, W_SAMPLE_TIME, W_CLIMB_RATE = 0, 1, 2, 3, 4, 5
 W_VARIABLE_PITCH, W_K_N, W_OMEGA_FULL, W_OMEGA_NOMINAL, W_FIXED_PITCH, W_SERVO_T = \
     6, 7, 8, 9, 10, 11
-# inputs, state
-W_Z_REF, W_THRUST, W_ON_GROUND, W_NEXT_SAMPLE = 12, 13, 14, 15
+# inputs, state; the altitude loop's sample clock (the controller's layout: its start time [s],
+# sample time [s] and samples done, counted so that t_k = t0 + k ts carries no summed round-off)
+W_Z_REF, W_THRUST, W_ON_GROUND, W_CLOCK = 12, 13, 14, 15
 #: Real outputs, in this order from W_OUTPUTS on.
 REAL_OUTPUTS = ("z_cmd", "z", "v_z", "a_z", "altitude_error", "iae", "thrust_total",
                 "thrust_demand", "v_ref", "omega_cmd", "pitch_cmd", "collective")
-W_OUTPUTS = 16
+W_OUTPUTS = W_CLOCK + N_CLOCK
 (W_Z_CMD, W_Z, W_V_Z, W_A_Z, W_ALTITUDE_ERROR, W_IAE, W_THRUST_TOTAL, W_THRUST_DEMAND, W_V_REF,
  W_OMEGA_CMD, W_PITCH_CMD, W_COLLECTIVE) = range(W_OUTPUTS, W_OUTPUTS + len(REAL_OUTPUTS))
 N_WORK = W_OUTPUTS + len(REAL_OUTPUTS)
@@ -58,14 +60,15 @@ def vehicle_step(t: float, dt: float, w: np.ndarray, pid_state: np.ndarray,
     """One step from ``t`` over ``dt`` [s] with the inputs in ``w`` held."""
     # Samples in [t, t + dt) act on the altitude at t (the loop is slower than the plant
     # or as fast: with dt = sample_time it is one sample per step).
-    while w[W_NEXT_SAMPLE] < t + dt - 1e-12 * dt:
+    clock = w[W_CLOCK:W_CLOCK + N_CLOCK]
+    while not math.isnan(pending_sample(t, dt, clock)):
         if w[W_CLIMB_RATE] == 0.0:       # the trajectory: z_ref through the climb-rate limit
             w[W_Z_CMD] = w[W_Z_REF]
         else:
             reach = w[W_CLIMB_RATE] * w[W_SAMPLE_TIME]
             w[W_Z_CMD] += min(max(w[W_Z_REF] - w[W_Z_CMD], -reach), reach)
         vehicle_sample(w, pid_state, pid_coefficients, table_pitch, table_thrust)
-        w[W_NEXT_SAMPLE] += w[W_SAMPLE_TIME]
+        clock[K_DONE] += 1.0
     if w[W_VARIABLE_PITCH] != 0.0:
         w[W_COLLECTIVE] = w[W_PITCH_CMD] + (w[W_COLLECTIVE] - w[W_PITCH_CMD]) * math.exp(
             -dt / w[W_SERVO_T])
