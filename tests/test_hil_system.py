@@ -21,6 +21,10 @@ STOP = 1.4  # s: spin-up, then the pitch command at 1.0 s
 HALL_RPM_LSB = 0.01  # the protocol's resolution of the Hall speed [rpm]
 V_POT_LSB = 1e-3  # and of the potentiometer voltages [V]
 WATCHDOG_S = 0.5  # the emulator's default watchdog [s]
+# The lockstep runs test the loop, not the watchdog (tests/test_rig_safety.py does): their rig
+# waits longer for a host that a loaded machine holds up (two busy processes beside the suite
+# once starved it past 0.5 s: WATCHDOG at t = 0.27 s).
+LOCKSTEP_WATCHDOG_S = 5.0
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +63,8 @@ def test_hil_run_equals_the_simulated_run_within_the_link_resolution(default_sys
     process, device = start_cli_emulator()
     try:
         # at the simulated run's 1 ms step (the system's [hil] step is 10 ms, for a real link)
-        spec = swap_in_proxy(default_system, device, timeout=1.0).with_changes(
+        spec = swap_in_proxy(default_system, device, timeout=1.0,
+                             watchdog_timeout=LOCKSTEP_WATCHDOG_S).with_changes(
             step=default_system.step)
         result = Simulation(spec, mode="fmu").run(tmp_path, progress=False)
     finally:
@@ -106,7 +111,8 @@ def test_default_hil_step_is_a_serial_exchange_and_the_loop_still_holds_the_spee
     assert spec.component("rig").parameters["baudrate"] == 1_000_000
     process, device = start_cli_emulator()
     try:
-        spec = swap_in_proxy(default_system, device, timeout=1.0).with_changes(stop_time=1.0)
+        spec = swap_in_proxy(default_system, device, timeout=1.0,
+                             watchdog_timeout=LOCKSTEP_WATCHDOG_S).with_changes(stop_time=1.0)
         result = Simulation(spec, mode="fmu").run(tmp_path, progress=False)
     finally:
         err = stop_cli_emulator(process)
@@ -117,7 +123,8 @@ def test_default_hil_step_is_a_serial_exchange_and_the_loop_still_holds_the_spee
 def _hil_run(default_system, out, *options: str):
     process, device = start_cli_emulator(*options)
     try:
-        spec = swap_in_proxy(default_system, device, timeout=1.0)
+        spec = swap_in_proxy(default_system, device, timeout=1.0,
+                             watchdog_timeout=LOCKSTEP_WATCHDOG_S)
         result = Simulation(spec, mode="fmu").run(out, progress=False)
     finally:
         err = stop_cli_emulator(process)

@@ -59,7 +59,8 @@ def speed(system, settings: dict[str, float], tmp_path, rig: bool = True) -> tup
         return rows["time"], rows["bldc.hall_speed_rpm"]
     process, device = start_cli_emulator("--sample-at-arrival", "--baud", "1000000")
     try:
-        hil = swap_in_proxy(spec, device, timeout=1.0)
+        # lockstep: a test of the loop, not of the watchdog (see tests/test_hil_system.py)
+        hil = swap_in_proxy(spec, device, timeout=1.0, watchdog_timeout=5.0)
         rows = read_results(Simulation(hil, mode="in-process").run(tmp_path, progress=False)
                             .csv)[0]
     finally:
