@@ -279,7 +279,7 @@ def fuzz_actions(seed: int, n: int) -> Iterator[tuple[bytes, float]]:
              "retry", "bad_length", "unknown", "corrupt", "garbage", "duplicate", "oversize",
              "gap", "late", "counters"),
             (3, 12, 2, 10, 3, 30, 3, 4, 2, 2, 3, 2, 2, 1, 2, 2, 2))[0]
-        wait = 1.0
+        wait = 5.0                                     # a reply due: ends the wait when it comes
         if kind in ("duplicate", "corrupt", "garbage", "oversize", "late") and last:
             wait = 0.03                               # no reply is due
         if kind == "duplicate" and last:

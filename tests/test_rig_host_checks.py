@@ -52,7 +52,9 @@ def bad_rig(**options) -> Iterator[BadRig]:
 
 
 def proxy_for(rig: RigEmulator) -> HardwareProxy:
-    proxy = HardwareProxy(port=rig.device, timeout=0.5)
+    # checks of what the rig says, not of timing: a loaded machine's late reply or held-up host
+    # must not turn into a timeout or the rig's watchdog (suite_under_stress --busy 2 once did)
+    proxy = HardwareProxy(port=rig.device, timeout=2.0, watchdog_timeout=5.0)
     proxy.set_values({"v_ref": 4.0, "enable": True, "pulse_rate_1": 100.0, "direction_1": 1})
     return proxy
 
