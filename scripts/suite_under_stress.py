@@ -20,6 +20,7 @@ import multiprocessing
 import multiprocessing.synchronize
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -43,6 +44,11 @@ def run_suite(extra: list[str], label: str) -> bool:
                    "(no output)")
     print(f"{label}: {summary.strip('= ')} [{time.monotonic() - start:.0f} s]", flush=True)
     if done.returncode != 0:
+        # the whole output kept, for the failure's traceback (a failure under load may not
+        # come back when the test is run again)
+        log = Path(tempfile.mkdtemp(prefix="suite_under_stress-")) / "pytest.log"
+        log.write_text(done.stdout + done.stderr, encoding="utf-8")
+        print(f"    full output: {log}")
         failures = [line for line in done.stdout.splitlines()
                     if line.startswith(("FAILED", "ERROR"))]
         for line in failures[:20]:
